@@ -1,0 +1,322 @@
+"""Conic layer: sparse conic data (P, q, A, b, cones) handed to Clarabel, statuses and settings.
+
+Clarabel's standard form is ``min 1/2 x^T P x + q^T x  s.t.  A x + s = b,  s in K`` with the
+cones in the order given.  :class:`ConicBuilder` collects rows cone by cone as sparse triplets;
+:class:`ConicProgram` holds the assembled data and solves it, so a cached program only swaps
+numbers between solves.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import clarabel
+import numpy as np
+import scipy.sparse as sp
+
+from .errors import GCSModelError
+
+__all__ = [
+    "CANDIDATE_SETTINGS",
+    "FINAL_SETTINGS",
+    "SDP_SETTINGS",
+    "ConicBuilder",
+    "ConicProgram",
+    "ConicSolution",
+    "SolverSettings",
+    "Status",
+]
+
+
+class Status:
+    """Result statuses (strings, so they print and serialize as themselves).
+
+    ``SOLVED``: optimal within tolerance.  ``SOLVED_INACCURATE``: Clarabel's AlmostSolved, feasible
+    but flagged.  ``INFEASIBLE``: a certificate of (near) primal infeasibility.  ``UNBOUNDED``:
+    dual infeasible, a modelling error.  ``ITERATION_LIMIT``, ``NUMERICAL_FAILURE``: the solver
+    stopped without an answer (the search treats these as infeasible and counts them).
+    ``TIMEOUT``, ``BUDGET_EXHAUSTED``: search limits reached.  ``NOT_SOLVED``: nothing ran.
+    """
+
+    SOLVED = "solved"
+    SOLVED_INACCURATE = "solved_inaccurate"
+    INFEASIBLE = "infeasible"
+    UNBOUNDED = "unbounded"
+    ITERATION_LIMIT = "iteration_limit"
+    NUMERICAL_FAILURE = "numerical_failure"
+    TIMEOUT = "timeout"
+    BUDGET_EXHAUSTED = "budget_exhausted"
+    NOT_SOLVED = "not_solved"
+
+    OK = frozenset({SOLVED, SOLVED_INACCURATE})
+
+
+_STATUS_MAP = {
+    "Solved": Status.SOLVED,
+    "AlmostSolved": Status.SOLVED_INACCURATE,
+    "PrimalInfeasible": Status.INFEASIBLE,
+    "AlmostPrimalInfeasible": Status.INFEASIBLE,
+    "DualInfeasible": Status.UNBOUNDED,
+    "AlmostDualInfeasible": Status.UNBOUNDED,
+    "MaxIterations": Status.ITERATION_LIMIT,
+    "MaxTime": Status.TIMEOUT,
+    "NumericalError": Status.NUMERICAL_FAILURE,
+    "InsufficientProgress": Status.NUMERICAL_FAILURE,
+    "CallbackTerminated": Status.NUMERICAL_FAILURE,
+    "Unsolved": Status.NOT_SOLVED,
+}
+
+
+def map_status(status) -> str:
+    """Map a Clarabel status to a :class:`Status` string."""
+    return _STATUS_MAP.get(str(status), Status.NUMERICAL_FAILURE)
+
+
+@dataclass(frozen=True)
+class SolverSettings:
+    """Clarabel tolerances for one kind of program (method.md section 9).
+
+    Parameters
+    ----------
+    tol_gap_abs, tol_gap_rel, tol_feas, tol_infeas_abs, tol_infeas_rel : float
+    max_iter : int
+    time_limit : float
+        Seconds per solve (``inf`` for none).
+    verbose : bool
+    """
+
+    tol_gap_abs: float = 1e-8
+    tol_gap_rel: float = 1e-8
+    tol_feas: float = 1e-8
+    tol_infeas_abs: float = 1e-8
+    tol_infeas_rel: float = 1e-8
+    max_iter: int = 200
+    time_limit: float = float("inf")
+    verbose: bool = False
+
+    def __post_init__(self) -> None:
+        for name in ("tol_gap_abs", "tol_gap_rel", "tol_feas", "tol_infeas_abs", "tol_infeas_rel"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > 0):
+                raise GCSModelError(f"SolverSettings.{name} must be positive, got {v}")
+        if self.max_iter < 1:
+            raise GCSModelError(f"SolverSettings.max_iter must be >= 1, got {self.max_iter}")
+        if not self.time_limit > 0:
+            raise GCSModelError(f"SolverSettings.time_limit must be > 0, got {self.time_limit}")
+
+    def to_clarabel(self) -> clarabel.DefaultSettings:
+        """A fresh ``clarabel.DefaultSettings`` with these values."""
+        s = clarabel.DefaultSettings()
+        s.verbose = self.verbose
+        s.tol_gap_abs = self.tol_gap_abs
+        s.tol_gap_rel = self.tol_gap_rel
+        s.tol_feas = self.tol_feas
+        s.tol_infeas_abs = self.tol_infeas_abs
+        s.tol_infeas_rel = self.tol_infeas_rel
+        s.max_iter = self.max_iter
+        if np.isfinite(self.time_limit):
+            s.time_limit = self.time_limit
+        return s
+
+    def loosened(self) -> SolverSettings:
+        """The retry settings: gap tolerances relaxed to 1e-6."""
+        from dataclasses import replace
+
+        return replace(self, tol_gap_abs=max(self.tol_gap_abs, 1e-6),
+                       tol_gap_rel=max(self.tol_gap_rel, 1e-6))
+
+
+SDP_SETTINGS = SolverSettings(max_iter=500)
+CANDIDATE_SETTINGS = SolverSettings(1e-6, 1e-6, 1e-6, 1e-6, 1e-6, 200)
+FINAL_SETTINGS = SolverSettings(max_iter=200)
+
+
+@dataclass(frozen=True)
+class ConicSolution:
+    """Outcome of one conic solve."""
+
+    status: str
+    x: np.ndarray
+    objective: float
+    solve_time: float
+    wall_time: float
+    iterations: int
+    z: np.ndarray = field(default=None)  # type: ignore[assignment]
+
+
+class ConicBuilder:
+    """Accumulates rows ``A x + s = b`` cone by cone, plus the objective, as sparse triplets.
+
+    Rows are kept in four groups emitted in Clarabel's cone order: zero (equalities),
+    nonnegative (inequalities ``a^T x <= b``), second-order cones, PSD triangles.
+    """
+
+    def __init__(self) -> None:
+        self.n = 0
+        self._groups = {"zero": [], "nonneg": [], "soc": [], "psd": []}
+        self._P: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        self._q: list[tuple[np.ndarray, np.ndarray]] = []
+        self.constant = 0.0
+
+    def add_variables(self, k: int) -> np.ndarray:
+        """Allocate ``k`` variables and return their indices."""
+        idx = np.arange(self.n, self.n + k)
+        self.n += k
+        return idx
+
+    def _add(self, group: str, cols: np.ndarray, M, b, size=None, tag=None) -> None:
+        M = np.atleast_2d(np.asarray(M, dtype=float))
+        b = np.asarray(b, dtype=float).reshape(-1)
+        assert M.shape == (b.size, len(cols)), (M.shape, b.size, len(cols))
+        self._groups[group].append((np.asarray(cols, dtype=int), M, b, size, tag))
+
+    def add_equalities(self, cols, M, b, tag=None) -> None:
+        """Rows ``M x[cols] = b``."""
+        if np.size(b):
+            self._add("zero", cols, M, b, tag=tag)
+
+    def add_inequalities(self, cols, M, b, tag=None) -> None:
+        """Rows ``M x[cols] <= b``."""
+        if np.size(b):
+            self._add("nonneg", cols, M, b, tag=tag)
+
+    def add_soc(self, cols, M, b, tag=None) -> None:
+        """One cone ``b - M x[cols] in SOC`` (first entry is the norm bound)."""
+        self._add("soc", cols, M, b, size=len(np.reshape(b, -1)), tag=tag)
+
+    def add_ellipsoid(self, cols, E, c, tag=None) -> None:
+        """``||E (x[cols] - c)|| <= 1`` as a second-order cone."""
+        E = np.atleast_2d(E)
+        M = np.vstack([np.zeros((1, E.shape[1])), -E])
+        b = np.concatenate([[1.0], -E @ c])
+        self.add_soc(cols, M, b, tag=tag)
+
+    def add_psd(self, cols, M, b, dim: int, tag=None) -> None:
+        """One PSD cone in Clarabel's scaled upper-triangle (column-major) format."""
+        self._add("psd", cols, M, b, size=dim, tag=tag)
+
+    def add_quadratic(self, cols, Q, q=None, c: float = 0.0) -> None:
+        """Objective term ``x^T Q x + q^T x + c`` on ``x[cols]``."""
+        cols = np.asarray(cols, dtype=int)
+        Q = np.asarray(Q, dtype=float)
+        if Q.size and np.any(Q):
+            self._P.append((cols, cols, 2.0 * Q))
+        if q is not None:
+            self._q.append((cols, np.asarray(q, dtype=float)))
+        self.constant += c
+
+    def add_linear(self, cols, q) -> None:
+        """Objective term ``q^T x[cols]``."""
+        self._q.append((np.asarray(cols, dtype=int), np.asarray(q, dtype=float)))
+
+    def build(self) -> ConicProgram:
+        """Assemble the sparse data; row tags map to their row ranges in ``ConicProgram.tags``."""
+        n = self.n
+        Pr, Pc, Pv = [], [], []
+        for rows, cols, M in self._P:
+            rr, cc = np.meshgrid(rows, cols, indexing="ij")
+            Pr.append(rr.ravel())
+            Pc.append(cc.ravel())
+            Pv.append(M.ravel())
+        if Pr:
+            P = sp.coo_matrix(
+                (np.concatenate(Pv), (np.concatenate(Pr), np.concatenate(Pc))), shape=(n, n)
+            ).tocsc()
+            P = sp.triu(P, format="csc")
+        else:
+            P = sp.csc_matrix((n, n))
+        q = np.zeros(n)
+        for cols, v in self._q:
+            np.add.at(q, cols, v)
+        Ar, Ac, Av, bs, cones, tags = [], [], [], [], [], {}
+        row = 0
+        for group in ("zero", "nonneg", "soc", "psd"):
+            entries = self._groups[group]
+            count = 0
+            for cols, M, b, size, tag in entries:
+                m = b.size
+                nz = np.nonzero(M)
+                Ar.append(row + nz[0])
+                Ac.append(cols[nz[1]])
+                Av.append(M[nz])
+                bs.append(b)
+                if tag is not None:
+                    tags.setdefault(tag, []).append((row, row + m))
+                if group == "soc":
+                    cones.append(clarabel.SecondOrderConeT(size))
+                elif group == "psd":
+                    cones.append(clarabel.PSDTriangleConeT(size))
+                row += m
+                count += m
+            if count and group == "zero":
+                cones.insert(0, clarabel.ZeroConeT(count))
+            elif count and group == "nonneg":
+                cones.append(clarabel.NonnegativeConeT(count))
+        # ZeroCone must precede the nonneg cone: insert order above guarantees it
+        A = sp.coo_matrix(
+            (
+                np.concatenate(Av) if Av else np.zeros(0),
+                (np.concatenate(Ar) if Ar else np.zeros(0, int),
+                 np.concatenate(Ac) if Ac else np.zeros(0, int)),
+            ),
+            shape=(row, n),
+        ).tocsc()
+        b = np.concatenate(bs) if bs else np.zeros(0)
+        return ConicProgram(P, q, A, b, cones, self.constant, tags)
+
+
+class ConicProgram:
+    """Assembled conic data; :meth:`solve` runs Clarabel and reports status and timings.
+
+    ``b`` and ``q`` may be modified between solves (e.g. a new start point), and so may the
+    values of ``A.data`` as long as the sparsity pattern is unchanged.
+    """
+
+    def __init__(self, P, q, A, b, cones, constant: float = 0.0, tags=None) -> None:
+        self.P = P
+        self.q = q
+        self.A = A
+        self.b = b
+        self.cones = cones
+        self.constant = constant
+        self.tags = tags or {}
+
+    @property
+    def num_variables(self) -> int:
+        """Number of decision variables."""
+        return self.P.shape[0]
+
+    @property
+    def num_rows(self) -> int:
+        """Number of constraint rows."""
+        return self.A.shape[0]
+
+    def solve(self, settings: SolverSettings) -> ConicSolution:
+        """Solve with Clarabel; never raises on solver failure, read ``status`` instead."""
+        t0 = time.perf_counter()
+        solver = clarabel.DefaultSolver(self.P, self.q, self.A, self.b, self.cones,
+                                        settings.to_clarabel())
+        sol = solver.solve()
+        wall = time.perf_counter() - t0
+        status = map_status(sol.status)
+        x = np.asarray(sol.x, dtype=float)
+        obj = float(sol.obj_val) + self.constant if status in Status.OK else np.nan
+        return ConicSolution(status, x, obj, float(sol.solve_time), wall, int(sol.iterations),
+                             np.asarray(sol.z, dtype=float))
+
+
+def svec_indices(dim: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Row/column indices and scale of Clarabel's PSD triangle ordering for a ``dim`` matrix.
+
+    Clarabel stores the upper triangle column by column, off-diagonal entries scaled by
+    ``sqrt(2)``.  Entry ``k`` of the vector is ``scale[k] * X[rows[k], cols[k]]``.
+    """
+    rows, cols = [], []
+    for j in range(dim):
+        for i in range(j + 1):
+            rows.append(i)
+            cols.append(j)
+    rows, cols = np.array(rows), np.array(cols)
+    scale = np.where(rows == cols, 1.0, np.sqrt(2.0))
+    return rows, cols, scale

@@ -1,0 +1,1 @@
+"""Baselines: exact enumeration (always available) and Drake-based path baselines (optional)."""

@@ -1,0 +1,70 @@
+"""Example 1 / Fig. 2 of the paper: a 2-D toy where the shortest walk is not a path.
+
+See ``problems.md`` section 1: five vertices, eight edges, edge cost ``1 + ||x_u - x_v||^2``
+(``plus_one=False`` drops the 1, the finiteness counter-example of the paper's section 2.4).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..costs import edge_squared_distance
+from ..graph import GraphOfConvexSets
+from ..sets import Box, HPolytope, Point
+
+__all__ = ["EXPECTED", "X_SOURCE", "X_TARGET", "example1"]
+
+X_SOURCE = np.array([0.0, 0.0])
+X_TARGET = np.array([10.0, 0.0])
+
+#: Reference values of problems.md section 1.2.
+EXPECTED = {
+    "spp": (("s", "a", "b", "c", "t"), 35.324),
+    "swp": (("s", "a", "a", "a", "b", "c", "b", "t"), 28.508),
+    "swp_runners_up": (
+        (("s", "a", "a", "a", "a", "b", "c", "b", "t"), 28.813),
+        (("s", "a", "a", "a", "c", "b", "t"), 29.125),
+    ),
+    "spp_runners_up": (
+        (("s", "a", "c", "b", "t"), 36.785),
+        (("s", "a", "b", "t"), 37.177),
+        (("s", "a", "c", "t"), 37.46),
+    ),
+    "lower_bound": 28.068,
+}
+
+
+def example1(*, plus_one: bool = True, segment: str = "inequalities") -> GraphOfConvexSets:
+    """Build the Example 1 graph.
+
+    Parameters
+    ----------
+    plus_one : bool
+        Include the constant 1 in every edge cost (the paper's instance).  Without it the best
+        walk cost keeps decreasing with the number of steps.
+    segment : {"inequalities", "box"}
+        Represent the segment ``b`` by ``y = 0.75`` (an equality) and ``6 <= x <= 8``
+        (``"inequalities"``) or as a degenerate box (``"box"``); both are the same set.
+
+    Returns
+    -------
+    GraphOfConvexSets
+        Vertices ``s, a, b, c, t``; source ``s`` at (0, 0), target ``t`` at (10, 0).
+    """
+    g = GraphOfConvexSets("example1" if plus_one else "example1-no-constant")
+    g.add_vertex("s", Point(X_SOURCE))
+    g.add_vertex("a", Box([2.0, -1.0], [4.0, 1.0]))
+    if segment == "box":
+        g.add_vertex("b", Box([6.0, 0.75], [8.0, 0.75]))
+    else:
+        g.add_vertex(
+            "b",
+            HPolytope([[1.0, 0.0], [-1.0, 0.0]], [8.0, -6.0], C=[[0.0, 1.0]], d=[0.75]),
+        )
+    g.add_vertex("c", Point([7.0, -0.8]))
+    g.add_vertex("t", Point(X_TARGET))
+    cost = edge_squared_distance(2, constant=1.0 if plus_one else 0.0)
+    for u, v in [("s", "a"), ("a", "a"), ("a", "b"), ("a", "c"), ("b", "c"), ("c", "b"),
+                 ("b", "t"), ("c", "t")]:
+        g.add_edge(u, v, cost=cost)
+    return g

@@ -1,0 +1,356 @@
+"""The convex program along a fixed vertex sequence (the *restriction*), compiled once and cached.
+
+For a sequence ``w_0, ..., w_K`` with points ``y_0..y_K`` and edge variables ``u_1..u_K``::
+
+    minimize   sum_i [ l_{e_i}(y_{i-1}, u_i, y_i) + l_{w_i}(y_i) ]  +  ||F [1; y_K]||^2
+    subject to y_0 = x_source,  y_i in X_{w_i},  u_i in U_{e_i},  edge rows and dynamics,
+               y_i in X_{w_{i-1}} where the edge's intersect flag is set,
+               y_K = x_target (when a target point is given)
+
+Polytopes are linear rows, ellipsoids and norm costs second-order cones, points equalities; the
+result is a QP/SOCP assembled directly as sparse Clarabel data.  A compiled
+:class:`WalkProgram` only swaps numbers between solves: the source point and target point are
+entries of ``b`` and the terminal factor ``F`` entries of ``A`` and ``b``.
+"""
+
+from __future__ import annotations
+
+import time
+import weakref
+from collections.abc import Sequence
+
+import numpy as np
+
+from ._conic import FINAL_SETTINGS, ConicBuilder, ConicSolution, SolverSettings, Status
+from .costs import NormCost, QuadraticCost
+from .errors import GCSModelError, InfeasibleQueryError
+from .graph import Edge, GraphOfConvexSets
+from .results import SearchStats, Timings, WalkResult
+from .sets import ConvexSet
+
+__all__ = ["WalkProgram", "check_point", "compile_walk", "solve_restriction"]
+
+
+def check_point(gcs: GraphOfConvexSets, vertex: str, x, what: str, tol: float = 1e-6) -> np.ndarray:
+    """Return ``x`` as an array after checking its size and membership in ``vertex``'s set.
+
+    Raises
+    ------
+    InfeasibleQueryError
+        Naming the vertex when ``x`` has the wrong size, is not finite or lies outside the set.
+    """
+    S = gcs.vertex(vertex).set
+    x = np.asarray(x, dtype=float).reshape(-1)
+    if x.size != S.dim:
+        raise InfeasibleQueryError(
+            f"{what} has dimension {x.size}, vertex {vertex!r} has dimension {S.dim}"
+        )
+    if not np.all(np.isfinite(x)):
+        raise InfeasibleQueryError(f"{what} contains NaN or inf")
+    viol = S.violation(x)
+    if viol > tol:
+        raise InfeasibleQueryError(
+            f"{what} {np.round(x, 6).tolist()} lies outside the set of vertex {vertex!r} "
+            f"(violation {viol:.3g})"
+        )
+    return x
+
+
+def _add_set(b: ConicBuilder, cols: np.ndarray, S: ConvexSet) -> None:
+    A, rhs = S.linear_rows()
+    b.add_inequalities(cols, A, rhs)
+    C, d = S.equality_rows()
+    b.add_equalities(cols, C, d)
+    for E, c in S.ellipsoid_rows():
+        b.add_ellipsoid(cols, E, c)
+
+
+def _add_cost_terms(b: ConicBuilder, cols: np.ndarray, terms) -> None:
+    for t in terms:
+        if isinstance(t, QuadraticCost):
+            b.add_quadratic(cols, t.Q, t.q, t.c)
+        elif isinstance(t, NormCost):
+            (tau,) = b.add_variables(1)
+            m = t.A.shape[0]
+            M = np.zeros((m + 1, len(cols) + 1))
+            M[0, -1] = -1.0
+            M[1:, :-1] = -t.A
+            b.add_soc(np.append(cols, tau), M, np.concatenate([[0.0], t.b]))
+            b.add_linear([tau], [t.weight])
+        else:  # pragma: no cover - as_terms guarantees the type
+            raise GCSModelError(f"unsupported cost term {t!r}")
+
+
+class WalkProgram:
+    """A compiled restriction along one vertex sequence.
+
+    Build with :func:`compile_walk`.  :meth:`solve` takes the source point, the optional target
+    point and the optional terminal factor ``F`` (``||F [1; y_K]||^2``) and only swaps numbers.
+    Not thread-safe: give each thread its own program.
+    """
+
+    def __init__(
+        self,
+        gcs: GraphOfConvexSets,
+        walk: Sequence[str],
+        edges: Sequence[Edge],
+        *,
+        target_point: bool,
+        terminal_rows: int = 0,
+    ) -> None:
+        t0 = time.perf_counter()
+        self.walk = tuple(walk)
+        self.edges = tuple(edges)
+        self.target_point = target_point
+        self.terminal_rows = terminal_rows
+        verts = [gcs.vertex(v) for v in self.walk]
+        K = len(self.edges)
+        b = ConicBuilder()
+        self.iy = [b.add_variables(v.dim) for v in verts]
+        self.iu = [b.add_variables(e.edge_var_dim) for e in self.edges]
+        # source: y_0 = x_source (parameter)
+        n0 = verts[0].dim
+        b.add_equalities(self.iy[0], np.eye(n0), np.zeros(n0), tag="src")
+        for i, e in enumerate(self.edges, start=1):
+            cols = np.concatenate([self.iy[i - 1], self.iu[i - 1], self.iy[i]])
+            if not (i == K and target_point):
+                _add_set(b, self.iy[i], verts[i].set)
+            if e.edge_var_set is not None:
+                _add_set(b, self.iu[i - 1], e.edge_var_set)
+            if e.intersect:
+                _add_set(b, self.iy[i], verts[i - 1].set)
+            G, h = e.inequality_rows()
+            b.add_inequalities(cols, G, h)
+            H, k = e.equality_rows(include_dynamics=True)
+            b.add_equalities(cols, H, k)
+            _add_cost_terms(b, cols, e.cost)
+            _add_cost_terms(b, self.iy[i], verts[i].cost)
+        nK = verts[-1].dim
+        if target_point:
+            b.add_equalities(self.iy[K], np.eye(nK), np.zeros(nK), tag="tgt")
+        self.is_ = None
+        if terminal_rows:
+            r = terminal_rows
+            self.is_ = b.add_variables(r)
+            cols = np.concatenate([self.is_, self.iy[K]])
+            # s - F_x y_K = F_0, with a dense placeholder so the sparsity pattern is fixed
+            M = np.hstack([np.eye(r), np.ones((r, nK))])
+            b.add_equalities(cols, M, np.zeros(r), tag="J")
+            b.add_quadratic(self.is_, np.eye(r))
+        self.conic = b.build()
+        self._src_rows = slice(*self.conic.tags["src"][0])
+        self._tgt_rows = slice(*self.conic.tags["tgt"][0]) if target_point else None
+        if terminal_rows:
+            lo, hi = self.conic.tags["J"][0]
+            self._J_rows = slice(lo, hi)
+            self._J_pos = _data_positions(self.conic.A, np.arange(lo, hi), self.iy[K])
+        self.build_time = time.perf_counter() - t0
+
+    @property
+    def num_steps(self) -> int:
+        """Number of edges ``K``."""
+        return len(self.edges)
+
+    def solve(
+        self,
+        x_source,
+        x_target=None,
+        F: np.ndarray | None = None,
+        settings: SolverSettings = FINAL_SETTINGS,
+    ) -> ConicSolution:
+        """Solve from ``x_source`` (to ``x_target``), with terminal factor ``F`` if compiled so."""
+        c = self.conic
+        c.b[self._src_rows] = x_source
+        if self.target_point:
+            if x_target is None:
+                raise GCSModelError("this program was compiled for a target point")
+            c.b[self._tgt_rows] = x_target
+        if self.terminal_rows:
+            if F is None or F.shape != (self.terminal_rows, 1 + len(self.iy[-1])):
+                raise GCSModelError("terminal factor F has the wrong shape")
+            c.b[self._J_rows] = F[:, 0]
+            c.A.data[self._J_pos] = -F[:, 1:]
+        return c.solve(settings)
+
+    def unpack(self, x: np.ndarray) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
+        """Split a solution vector into points ``y_0..y_K`` and edge values ``u_1..u_K``."""
+        return tuple(x[i].copy() for i in self.iy), tuple(x[i].copy() for i in self.iu)
+
+    def step_costs(self, gcs: GraphOfConvexSets, ys, us) -> tuple[float, ...]:
+        """Per-step true cost (edge plus head vertex cost) evaluated on the model."""
+        out = []
+        for i, e in enumerate(self.edges, start=1):
+            z = np.concatenate([ys[i - 1], us[i - 1], ys[i]])
+            head = gcs.vertex(self.walk[i])
+            out.append(e.cost_value(z) + float(sum(t(ys[i]) for t in head.cost)))
+        return tuple(out)
+
+
+def _data_positions(A, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    """Indices into ``A.data`` (CSC) of the entries (rows x cols), shaped (len(rows), len(cols))."""
+    pos = np.empty((len(rows), len(cols)), dtype=np.int64)
+    for j, col in enumerate(cols):
+        start, end = A.indptr[col], A.indptr[col + 1]
+        idx = A.indices[start:end]
+        where = np.searchsorted(idx, rows)
+        if np.any(where >= idx.size) or np.any(idx[np.minimum(where, idx.size - 1)] != rows):
+            raise AssertionError("terminal block not found in A")  # internal invariant
+        pos[:, j] = start + where
+    return pos
+
+
+# -------------------------------------------------------------------------------- program cache
+_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def compile_walk(
+    gcs: GraphOfConvexSets,
+    walk: Sequence[str],
+    *,
+    edges: Sequence[Edge] | None = None,
+    target_point: bool = False,
+    terminal_rows: int = 0,
+    cache: dict | None = None,
+) -> tuple[WalkProgram, bool]:
+    """Return the compiled program for ``walk`` and whether it came from the cache.
+
+    Parameters
+    ----------
+    gcs : GraphOfConvexSets
+    walk : sequence of str
+        At least two vertex names joined by edges.
+    edges : sequence of Edge, optional
+        Per-step edges overriding the graph's (same ends).
+    target_point : bool
+        Compile ``y_K = x_target`` as a parameter (else ``y_K`` lies in the last vertex set).
+    terminal_rows : int
+        Rows of the terminal factor ``F`` (0 for no terminal term).
+    cache : dict, optional
+        Where compiled programs live; by default a per-graph cache.
+    """
+    walk = tuple(walk)
+    if len(walk) < 2:
+        raise GCSModelError(f"a walk needs at least two vertices, got {list(walk)}")
+    if edges is None:
+        edges = gcs.walk_edges(walk)
+        ekey = None
+    else:
+        edges = tuple(edges)
+        if len(edges) != len(walk) - 1:
+            raise GCSModelError("edges must have one entry per step of the walk")
+        for i, e in enumerate(edges):
+            if (e.tail, e.head) != (walk[i], walk[i + 1]):
+                raise GCSModelError(
+                    f"step {i}: override edge ({e.tail!r}, {e.head!r}) does not join "
+                    f"{walk[i]!r} -> {walk[i + 1]!r}"
+                )
+        ekey = tuple(id(e) for e in edges)
+    if cache is None:
+        cache = _CACHE.setdefault(gcs, {})
+    key = (walk, ekey, target_point, terminal_rows)
+    prog = cache.get(key)
+    if prog is not None and prog.edges == tuple(edges):
+        return prog, True
+    prog = WalkProgram(gcs, walk, edges, target_point=target_point, terminal_rows=terminal_rows)
+    cache[key] = prog
+    return prog, False
+
+
+def solve_restriction(
+    gcs: GraphOfConvexSets,
+    walk: Sequence[str],
+    x_source,
+    x_target=None,
+    *,
+    edges: Sequence[Edge] | None = None,
+    terminal: np.ndarray | None = None,
+    settings: SolverSettings = FINAL_SETTINGS,
+    cache: dict | None = None,
+) -> WalkResult:
+    """Solve the convex program along a fixed walk.
+
+    Parameters
+    ----------
+    gcs : GraphOfConvexSets
+    walk : sequence of str
+        Vertex names, source first.
+    x_source : array_like
+        Start point; must lie in the first vertex's set.
+    x_target : array_like, optional
+        Target point (the last point is fixed to it); without it the last point is free in the
+        last vertex's set.
+    edges : sequence of Edge, optional
+        Per-step edge overrides (e.g. re-timed dynamics); they are recorded in the result.
+    terminal : numpy.ndarray, optional
+        Symmetric PSD matrix ``T`` over ``[1; y_K]``; adds ``[1; y_K]^T T [1; y_K]``.
+    settings : SolverSettings
+        Clarabel tolerances (default: the final-solve tolerances of method.md section 9).
+    cache : dict, optional
+        Program cache (default: per graph).  A re-solve of the same walk only swaps vectors.
+
+    Returns
+    -------
+    WalkResult
+        Status, trajectory, edge values, per-step and total cost, timings and one solve.
+
+    Raises
+    ------
+    InfeasibleQueryError
+        If the source or target point lies outside its vertex set.
+    GCSModelError
+        If the walk uses a missing edge.
+    """
+    t0 = time.perf_counter()
+    walk = tuple(walk)
+    if len(walk) < 2:
+        raise GCSModelError(f"a walk needs at least two vertices, got {list(walk)}")
+    x_source = check_point(gcs, walk[0], x_source, "source point")
+    if x_target is not None:
+        x_target = check_point(gcs, walk[-1], x_target, "target point")
+    F = None
+    if terminal is not None:
+        F = factor_psd(np.asarray(terminal, dtype=float), where="terminal cost")
+    prog, cached = compile_walk(
+        gcs, walk, edges=edges, target_point=x_target is not None,
+        terminal_rows=0 if F is None else F.shape[0], cache=cache,
+    )
+    sol = prog.solve(x_source, x_target, F, settings)
+    overrides = () if edges is None else tuple(
+        (i, e) for i, e in enumerate(prog.edges) if gcs.edge(e.tail, e.head) is not e
+    )
+    return _result_from_solution(
+        gcs, prog, sol, x_target,
+        Timings(time.perf_counter() - t0, 0.0 if cached else prog.build_time, sol.solve_time),
+        SearchStats(num_solves=1, failed_solves=int(sol.status not in Status.OK)),
+        overrides,
+    )
+
+
+def _result_from_solution(gcs, prog, sol, x_target, timings, stats, overrides=()) -> WalkResult:
+    if sol.status not in Status.OK:
+        return WalkResult(sol.status, prog.walk, timings=timings, stats=stats,
+                          x_target=x_target, edge_overrides=overrides,
+                          message=f"restriction along {'-'.join(prog.walk)}: {sol.status}")
+    ys, us = prog.unpack(sol.x)
+    costs = prog.step_costs(gcs, ys, us)
+    return WalkResult(
+        sol.status, prog.walk, ys, us, costs, float(sum(costs)), timings=timings, stats=stats,
+        x_target=x_target, edge_overrides=overrides,
+    )
+
+
+def factor_psd(M: np.ndarray, where: str = "matrix", clip: float = 1e-12) -> np.ndarray:
+    """Return square ``F`` with ``F^T F = M`` for a symmetric PSD ``M`` (tiny eigenvalues -> 0).
+
+    Raises
+    ------
+    GCSModelError
+        If ``M`` has a clearly negative eigenvalue.
+    """
+    M = 0.5 * (M + M.T)
+    lam, V = np.linalg.eigh(M)
+    scale = max(1.0, float(np.abs(lam).max()) if lam.size else 1.0)
+    if lam.size and lam.min() < -1e-7 * scale:
+        raise GCSModelError(f"{where} is not PSD (min eigenvalue {lam.min():.3g})")
+    lam = np.where(lam > clip * scale, lam, 0.0)
+    return (V * np.sqrt(lam)).T
