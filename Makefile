@@ -1,0 +1,38 @@
+# Two commands: `make demo` and `make test`. Each creates .venv when missing and installs what it needs.
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP_CORE := $(VENV)/.stamp-core
+STAMP_TEST := $(VENV)/.stamp-test
+OUT ?= out
+
+.PHONY: demo test lint bench clean
+
+$(BIN)/python:
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+
+$(STAMP_CORE): pyproject.toml | $(BIN)/python
+	$(BIN)/python -m pip install --quiet -e .
+	touch $@
+
+$(STAMP_TEST): pyproject.toml | $(BIN)/python
+	$(BIN)/python -m pip install --quiet -e ".[test,baselines]"
+	touch $@ $(STAMP_CORE)
+
+demo: $(STAMP_CORE)
+	mkdir -p $(OUT)
+	$(BIN)/gcswalk demo example1 --plot $(OUT)/example1.png
+
+test: $(STAMP_TEST)
+	$(BIN)/ruff check src tests benchmarks
+	$(BIN)/python -m pytest
+
+lint: $(STAMP_TEST)
+	$(BIN)/ruff check src tests benchmarks
+
+bench: $(STAMP_CORE)
+	$(BIN)/python benchmarks/bench_restriction.py
+
+clean:
+	rm -rf $(VENV) $(OUT) .pytest_cache .ruff_cache
