@@ -292,11 +292,20 @@ class ConicProgram:
         """Number of constraint rows."""
         return self.A.shape[0]
 
-    def solve(self, settings: SolverSettings) -> ConicSolution:
-        """Solve with Clarabel; never raises on solver failure, read ``status`` instead."""
+    def solve(self, settings: SolverSettings, *, b=None, A=None, q=None) -> ConicSolution:
+        """Solve with Clarabel; never raises on solver failure, read ``status`` instead.
+
+        ``b``, ``A`` and ``q`` replace the stored data for this solve only.
+        """
         t0 = time.perf_counter()
-        solver = clarabel.DefaultSolver(self.P, self.q, self.A, self.b, self.cones,
-                                        settings.to_clarabel())
+        solver = clarabel.DefaultSolver(
+            self.P,
+            self.q if q is None else q,
+            self.A if A is None else A,
+            self.b if b is None else b,
+            self.cones,
+            settings.to_clarabel(),
+        )
         sol = solver.solve()
         wall = time.perf_counter() - t0
         status = map_status(sol.status)

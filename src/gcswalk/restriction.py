@@ -20,6 +20,7 @@ import weakref
 from collections.abc import Sequence
 
 import numpy as np
+import scipy.sparse as sp
 
 from ._conic import FINAL_SETTINGS, ConicBuilder, ConicSolution, SolverSettings, Status
 from .costs import NormCost, QuadraticCost
@@ -158,28 +159,35 @@ class WalkProgram:
         F: np.ndarray | None = None,
         settings: SolverSettings = FINAL_SETTINGS,
     ) -> ConicSolution:
-        """Solve from ``x_source`` (to ``x_target``), with terminal factor ``F`` if compiled so."""
+        """Solve from ``x_source`` (to ``x_target``), with terminal factor ``F`` if compiled so.
+
+        The compiled data is not modified, so one program may be solved from several threads.
+        """
         c = self.conic
-        c.b[self._src_rows] = x_source
+        b = c.b.copy()
+        b[self._src_rows] = x_source
         if self.target_point:
             if x_target is None:
                 raise GCSModelError("this program was compiled for a target point")
-            c.b[self._tgt_rows] = x_target
+            b[self._tgt_rows] = x_target
+        A = c.A
         if self.terminal_rows:
             if F is None or F.shape != (self.terminal_rows, 1 + len(self.iy[-1])):
                 raise GCSModelError("terminal factor F has the wrong shape")
-            c.b[self._J_rows] = F[:, 0]
-            c.A.data[self._J_pos] = -F[:, 1:]
-        return c.solve(settings)
+            b[self._J_rows] = F[:, 0]
+            data = A.data.copy()
+            data[self._J_pos] = -F[:, 1:]
+            A = sp.csc_matrix((data, A.indices, A.indptr), shape=A.shape)
+        return c.solve(settings, b=b, A=A)
 
     def unpack(self, x: np.ndarray) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
         """Split a solution vector into points ``y_0..y_K`` and edge values ``u_1..u_K``."""
         return tuple(x[i].copy() for i in self.iy), tuple(x[i].copy() for i in self.iu)
 
     def step_costs(self, gcs: GraphOfConvexSets, ys, us) -> tuple[float, ...]:
-        """Per-step true cost (edge plus head vertex cost) evaluated on the model."""
+        """Per-step true cost (edge plus head vertex cost) of the first ``len(us)`` steps."""
         out = []
-        for i, e in enumerate(self.edges, start=1):
+        for i, e in enumerate(self.edges[: len(us)], start=1):
             z = np.concatenate([ys[i - 1], us[i - 1], ys[i]])
             head = gcs.vertex(self.walk[i])
             out.append(e.cost_value(z) + float(sum(t(ys[i]) for t in head.cost)))

@@ -68,3 +68,50 @@ def example1(*, plus_one: bool = True, segment: str = "inequalities") -> GraphOf
                  ("b", "t"), ("c", "t")]:
         g.add_edge(u, v, cost=cost)
     return g
+
+
+def plot_example1(gcs: GraphOfConvexSets, walk_result, path_result=None, path=None):
+    """Draw the sets, the graph's edges and the walk (and the path), like the paper's Fig. 2.
+
+    Parameters
+    ----------
+    gcs : GraphOfConvexSets
+        The Example 1 graph.
+    walk_result : WalkResult
+        The shortest walk (drawn solid).
+    path_result : WalkResult, optional
+        The shortest path (drawn dashed).
+    path : str or os.PathLike, optional
+        Where to write the PNG; the figure is returned when omitted.
+    """
+    from ..plotting import draw_set_2d, new_figure, save_figure
+
+    fig, ax = new_figure(figsize=(9, 4.2))
+    centres = {}
+    for v in gcs.vertices:
+        draw_set_2d(ax, v.set, label=v.name, color="tab:gray", alpha=0.2)
+        centres[v.name] = v.set.chebyshev_center()[0]
+    for e in gcs.edges:
+        if e.tail == e.head:
+            continue
+        a, b = centres[e.tail], centres[e.head]
+        ax.annotate("", b, a, arrowprops={"arrowstyle": "->", "color": "0.75", "lw": 0.8,
+                                          "shrinkA": 8, "shrinkB": 8})
+    if path_result is not None and path_result.success:
+        P = np.array(path_result.trajectory)
+        ax.plot(P[:, 0], P[:, 1], "--o", color="tab:orange", ms=4,
+                label=f"shortest path {'-'.join(path_result.walk)} (cost {path_result.cost:.3f})")
+    if walk_result.success:
+        W = np.array(walk_result.trajectory)
+        ax.plot(W[:, 0], W[:, 1], "-o", color="tab:blue", ms=5,
+                label=f"shortest walk {'-'.join(walk_result.walk)} (cost {walk_result.cost:.3f})")
+    ax.set_aspect("equal")
+    ax.set_xlim(-1, 11)
+    ax.set_ylim(-2, 2)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower center", fontsize=8, bbox_to_anchor=(0.5, -0.45))
+    ax.set_title("Example 1: the shortest walk revisits a and b")
+    if path is None:
+        return fig
+    save_figure(fig, path)
+    return None

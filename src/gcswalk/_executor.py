@@ -1,0 +1,144 @@
+"""Batch solving of candidate programs: serial, thread pool or forked process pool.
+
+A *task* is ``(walk, x_source, x_target, F, settings)``; results come back in task order, never
+in completion order, so runs are deterministic whatever the backend.  Each backend keeps compiled
+programs (one per vertex sequence and terminal shape) for its whole life; the process pool's
+workers keep their own caches, receive the graph once (inherited at fork) and then only numbers.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._conic import SolverSettings, Status
+from .graph import GraphOfConvexSets
+from .restriction import compile_walk
+
+__all__ = ["BatchResult", "Executor", "make_executor"]
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """Outcome of one task."""
+
+    status: str
+    x: np.ndarray | None
+    objective: float
+    solve_time: float
+    build_time: float
+
+
+Task = tuple  # (walk, x_source, x_target, F, settings)
+
+
+def _run_task(gcs: GraphOfConvexSets, cache: dict, task: Task) -> BatchResult:
+    walk, x_source, x_target, F, settings = task
+    prog, cached = compile_walk(
+        gcs, walk, target_point=x_target is not None,
+        terminal_rows=0 if F is None else F.shape[0], cache=cache,
+    )
+    sol = prog.solve(x_source, x_target, F, settings)
+    ok = sol.status in Status.OK
+    return BatchResult(sol.status, sol.x if ok else None, sol.objective, sol.solve_time,
+                       0.0 if cached else prog.build_time)
+
+
+class Executor:
+    """Serial backend (also the base class)."""
+
+    kind = "serial"
+    workers = 1
+
+    def __init__(self, gcs: GraphOfConvexSets, cache: dict | None = None) -> None:
+        self.gcs = gcs
+        self.cache = {} if cache is None else cache
+
+    def map(self, tasks: list[Task]) -> list[BatchResult]:
+        """Solve every task; results in task order."""
+        return [_run_task(self.gcs, self.cache, t) for t in tasks]
+
+    def close(self) -> None:
+        """Release pool resources (no-op for the serial backend)."""
+
+
+class ThreadExecutor(Executor):
+    """Thread pool; Clarabel releases the GIL while solving, compiled programs are shared."""
+
+    kind = "threads"
+
+    def __init__(self, gcs, cache=None, workers: int = 2) -> None:
+        super().__init__(gcs, cache)
+        self.workers = workers
+        self._pool = ThreadPoolExecutor(max_workers=workers)
+
+    def map(self, tasks):
+        if len(tasks) <= 1:
+            return super().map(tasks)
+        return list(self._pool.map(lambda t: _run_task(self.gcs, self.cache, t), tasks))
+
+    def close(self) -> None:
+        self._pool.shutdown(wait=True)
+
+
+_WORKER_GCS: GraphOfConvexSets | None = None
+_WORKER_CACHE: dict = {}
+
+
+def _worker_init(gcs: GraphOfConvexSets) -> None:
+    global _WORKER_GCS, _WORKER_CACHE
+    _WORKER_GCS = gcs
+    _WORKER_CACHE = {}
+
+
+def _worker_run(task: Task) -> tuple:
+    t0 = time.perf_counter()
+    r = _run_task(_WORKER_GCS, _WORKER_CACHE, task)
+    return (r.status, r.x, r.objective, r.solve_time, r.build_time, time.perf_counter() - t0)
+
+
+class ProcessExecutor(Executor):
+    """Forked process pool, started once and kept for the executor's life."""
+
+    kind = "processes"
+
+    def __init__(self, gcs, cache=None, workers: int = 2) -> None:
+        super().__init__(gcs, cache)
+        self.workers = workers
+        ctx = mp.get_context("fork")
+        self._pool = ctx.Pool(workers, initializer=_worker_init, initargs=(gcs,))
+
+    def map(self, tasks):
+        if len(tasks) <= 1:
+            return super().map(tasks)
+        chunk = max(1, len(tasks) // (2 * self.workers))
+        out = self._pool.map(_worker_run, tasks, chunksize=chunk)
+        return [BatchResult(*r[:5]) for r in out]
+
+    def close(self) -> None:
+        self._pool.terminate()
+        self._pool.join()
+
+
+def make_executor(
+    gcs: GraphOfConvexSets, parallel: str, workers: int | None, cache: dict | None = None
+) -> Executor:
+    """Create the backend named ``parallel`` (``"serial"``, ``"threads"``, ``"processes"``)."""
+    n = workers or os.cpu_count() or 1
+    if parallel == "serial" or n <= 1:
+        return Executor(gcs, cache)
+    if parallel == "threads":
+        return ThreadExecutor(gcs, cache, n)
+    if parallel == "processes":
+        return ProcessExecutor(gcs, cache, n)
+    raise ValueError(f"unknown parallel backend {parallel!r}")
+
+
+def settings_key(settings: SolverSettings) -> SolverSettings:
+    """Settings are frozen dataclasses, hence hashable and picklable as they are."""
+    return settings

@@ -1,0 +1,567 @@
+"""Shortest-walk queries: k-step lookahead search guided by cost-to-go bounds (method.md §6).
+
+Two drivers share one expansion step.  From a node (vertex sequence, points, cost so far) every
+walk of exactly ``k`` edges (shorter if it reaches the target) is a *candidate*; each candidate is
+a small convex program -- the true cost of its steps from the current point plus the cost-to-go
+``J`` at its last point, written ``||F [1; y_K]||^2`` -- compiled once per vertex sequence and
+re-solved with new numbers.  The child of a candidate is the node extended by its first step.
+
+* ``driver="greedy"`` (default): a stack of priority queues, one per depth; an exhausted level
+  backtracks to the parent's next-best sibling.
+* ``driver="astar"``: one queue keyed by cost so far plus the lookahead score, with bounded
+  backtracking.
+
+Post-processing (:mod:`gcswalk.postprocess`) re-solves the found walk exactly, shortens runs and
+removes cycles.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+import os
+import time
+import weakref
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ._conic import CANDIDATE_SETTINGS, FINAL_SETTINGS, SolverSettings, Status
+from ._executor import Executor, make_executor
+from .errors import GCSModelError, InfeasibleQueryError
+from .graph import GraphOfConvexSets
+from .restriction import check_point, factor_psd
+from .results import SearchStats, Timings, WalkResult
+
+__all__ = ["SearchOptions", "WalkPlanner", "shortest_walk"]
+
+_DRIVERS = ("greedy", "astar")
+_PARALLEL = ("serial", "threads", "processes")
+
+
+@dataclass(frozen=True)
+class SearchOptions:
+    """Options of the walk search (method.md §6, §7, §14).
+
+    Parameters
+    ----------
+    driver : {"greedy", "astar"}
+        Greedy k-step lookahead with backtracking (default) or the A*-like variant.
+    lookahead : int
+        Number of steps ``k`` of each candidate (default 2).
+    max_expansions : int
+        Expansion budget; exceeding it returns status ``budget_exhausted``.
+    subpath_expansion_limit : int
+        Maximum pops per k-step tag (greedy driver).
+    backtracking_limit : int
+        A*-like driver: discard nodes shorter than the deepest minus this.
+    max_visits_per_vertex : int or None
+        Cap on visits of any vertex in a walk.
+    prohibited_subsequences : tuple of tuple of str
+        Vertex lists that may not appear contiguously in a walk.
+    same_state_tol : float
+        Infinity-norm tolerance of the repeated (vertex, point) test.
+    prefix_reoptimization : bool
+        Candidate programs cover the whole path from the source (scores are full costs).
+    zero_heuristic : bool
+        Drop the cost-to-go term (ablation).
+    run_shortening, cycle_elimination : bool
+        Post-processing steps (method.md §7), on by default.
+    min_run_length : int
+        Runs of at least this many repeats are shortened.
+    max_cycle_candidates, max_cycle_passes : int
+        Limits of cycle elimination.
+    postprocess_hook : callable, optional
+        ``hook(gcs, result) -> WalkResult | None`` run last; a successful returned result
+        replaces the walk (e.g. re-timing).
+    time_limit : float
+        Wall-clock limit in seconds; exceeding it returns status ``timeout``.
+    parallel : {"serial", "threads", "processes"}
+        Backend for each expansion's candidates and post-processing batches; the default was
+        chosen by measurement (``docs/parallelism.md``).
+    n_workers : int or None
+        Pool size (default: CPU count).
+    simulated_cores : int
+        Cores of the simulated parallel time (the paper's metric, 16).
+    candidate_settings, final_settings : SolverSettings
+        Clarabel tolerances of lookahead programs and of the final solves.
+    """
+
+    driver: str = "greedy"
+    lookahead: int = 2
+    max_expansions: int = 1000
+    subpath_expansion_limit: int = 10
+    backtracking_limit: int = 2
+    max_visits_per_vertex: int | None = None
+    prohibited_subsequences: tuple[tuple[str, ...], ...] = ()
+    same_state_tol: float = 1e-3
+    prefix_reoptimization: bool = False
+    zero_heuristic: bool = False
+    run_shortening: bool = True
+    min_run_length: int = 4
+    cycle_elimination: bool = True
+    max_cycle_candidates: int = 500
+    max_cycle_passes: int = 10
+    postprocess_hook: Callable | None = field(default=None, compare=False)
+    time_limit: float = math.inf
+    parallel: str = "serial"
+    n_workers: int | None = None
+    simulated_cores: int = 16
+    candidate_settings: SolverSettings = CANDIDATE_SETTINGS
+    final_settings: SolverSettings = FINAL_SETTINGS
+
+    def __post_init__(self) -> None:
+        if self.driver not in _DRIVERS:
+            raise GCSModelError(f"SearchOptions.driver must be one of {_DRIVERS}, got "
+                                f"{self.driver!r}")
+        if self.parallel not in _PARALLEL:
+            raise GCSModelError(f"SearchOptions.parallel must be one of {_PARALLEL}, got "
+                                f"{self.parallel!r}")
+        for name in ("lookahead", "max_expansions", "subpath_expansion_limit", "min_run_length",
+                     "max_cycle_candidates", "simulated_cores"):
+            if int(getattr(self, name)) < 1:
+                raise GCSModelError(f"SearchOptions.{name} must be >= 1")
+        if self.backtracking_limit < 0:
+            raise GCSModelError("SearchOptions.backtracking_limit must be >= 0")
+        if self.max_visits_per_vertex is not None and self.max_visits_per_vertex < 1:
+            raise GCSModelError("SearchOptions.max_visits_per_vertex must be >= 1 or None")
+        if not self.time_limit > 0:
+            raise GCSModelError("SearchOptions.time_limit must be > 0")
+        subs = tuple(tuple(str(v) for v in s) for s in self.prohibited_subsequences)
+        if any(len(s) == 0 for s in subs):
+            raise GCSModelError("SearchOptions.prohibited_subsequences has an empty entry")
+        object.__setattr__(self, "prohibited_subsequences", subs)
+
+
+class _Node:
+    __slots__ = ("edge_values", "g", "points", "tag", "walk")
+
+    def __init__(self, walk, points, edge_values, g, tag):
+        self.walk = walk
+        self.points = points
+        self.edge_values = edge_values
+        self.g = g
+        self.tag = tag
+
+    @property
+    def vertex(self) -> str:
+        return self.walk[-1]
+
+
+class _Deadline(Exception):
+    pass
+
+
+class _Run:
+    """State of one query: counters, timings and the solve entry point."""
+
+    def __init__(self, planner: WalkPlanner, x_target, factors, deadline: float) -> None:
+        self.p = planner
+        self.x_target = x_target
+        self.factors = factors
+        self.deadline = deadline
+        self.solves = 0
+        self.failed = 0
+        self.build_s = 0.0
+        self.solver_s = 0.0
+        self.sim_s = 0.0
+        self.post_solves = 0
+
+    def check_time(self) -> None:
+        if time.perf_counter() > self.deadline:
+            raise _Deadline
+
+    def batch(self, tasks: list, post: bool = False):
+        """Solve tasks (walk, x_source, F, settings); adds the round to the timing report."""
+        self.check_time()
+        if not tasks:
+            return []
+        full = [(w, x0, self.x_target if w[-1] == self.p.target else None, F, s)
+                for (w, x0, F, s) in tasks]
+        out = self.p._executor.map(full)
+        times = [r.solve_time for r in out]
+        self.solves += len(out)
+        if post:
+            self.post_solves += len(out)
+        self.failed += sum(r.status not in Status.OK for r in out)
+        self.build_s += sum(r.build_time for r in out)
+        self.solver_s += sum(times)
+        c = self.p.options.simulated_cores
+        self.sim_s += math.ceil(len(out) / c) * max(times)
+        return out
+
+
+class WalkPlanner:
+    """Answers many walk queries on one graph, keeping compiled programs across queries.
+
+    Parameters
+    ----------
+    gcs : GraphOfConvexSets
+    target : str
+        Target vertex (no out-edges).
+    cost_to_go : CostToGo, optional
+        Synthesized lower bounds (:func:`gcswalk.synthesize_cost_to_go`); without it the
+        search runs with a zero heuristic.
+    options : SearchOptions
+
+    Examples
+    --------
+    >>> from gcswalk.problems.example1 import example1, X_SOURCE, X_TARGET
+    >>> planner = WalkPlanner(example1(), "t")
+    >>> planner.solve("s", X_SOURCE, X_TARGET).walk[:2]
+    ('s', 'a')
+    """
+
+    def __init__(self, gcs: GraphOfConvexSets, target: str, cost_to_go=None,
+                 options: SearchOptions | None = None) -> None:
+        self.gcs = gcs
+        self.target = target
+        self.cost_to_go = cost_to_go
+        self.options = options or SearchOptions()
+        gcs.validate(target)
+        if cost_to_go is not None and getattr(cost_to_go, "target", target) != target:
+            raise GCSModelError(
+                f"cost_to_go was synthesized for target {cost_to_go.target!r}, not {target!r}"
+            )
+        self._reach = gcs.reachable_to(target)
+        self._cache = _shared_cache(gcs)
+        self._executor: Executor = make_executor(gcs, self.options.parallel,
+                                                 self.options.n_workers, self._cache)
+        self._factor_cache: dict = {}
+
+    def close(self) -> None:
+        """Shut down the worker pool (if any)."""
+        self._executor.close()
+
+    def __enter__(self) -> WalkPlanner:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # ------------------------------------------------------------------------------ query
+    def solve(self, source: str, x_source, x_target=None) -> WalkResult:
+        """Find a walk from ``(source, x_source)`` to the target (point ``x_target`` if given).
+
+        Returns
+        -------
+        WalkResult
+            Status ``solved`` with the walk, or ``infeasible``, ``budget_exhausted`` or
+            ``timeout`` with the search statistics.
+
+        Raises
+        ------
+        InfeasibleQueryError
+            If ``x_source`` (or ``x_target``) lies outside its vertex set or has the wrong size.
+        """
+        t0 = time.perf_counter()
+        opts = self.options
+        x_source = check_point(self.gcs, source, x_source, "source point")
+        if x_target is not None:
+            x_target = check_point(self.gcs, self.target, x_target, "target point")
+        elif self.gcs.vertex(self.target).set.is_point:
+            x_target = self.gcs.vertex(self.target).set.chebyshev_center()[0]
+        if source == self.target:
+            raise InfeasibleQueryError(f"source {source!r} is the target vertex")
+        ctg = None if opts.zero_heuristic else self.cost_to_go
+        factors = self._factors(ctg, x_target)
+        run = _Run(self, x_target, factors, t0 + opts.time_limit)
+        lb, certified = None, False
+        if self.cost_to_go is not None and source in self._potential_names():
+            lb = float(self.cost_to_go.evaluate(source, x_source, x_target))
+            certified = bool(self.cost_to_go.certified)
+        status, node, stats = Status.INFEASIBLE, None, {"expansions": 0, "backtracks": 0}
+        message = ""
+        if source not in self._reach:
+            message = f"vertex {source!r} has no path to the target {self.target!r}"
+        else:
+            try:
+                driver = self._greedy if opts.driver == "greedy" else self._astar
+                status, node = driver(run, source, x_source, stats)
+                if status != Status.SOLVED:
+                    message = f"search ended: {status}"
+            except _Deadline:
+                status = Status.TIMEOUT
+                message = f"time limit of {opts.time_limit} s reached during the search"
+        result = WalkResult(status, message=message)
+        if node is not None:
+            from .postprocess import postprocess
+
+            try:
+                result = postprocess(self, run, node, x_source)
+            except _Deadline:
+                result = self._search_result(node, Status.TIMEOUT)
+                result = result.replace(message="time limit reached during post-processing")
+        gap = None
+        if result.success and lb is not None and certified:
+            gap = result.cost - lb
+        return result.replace(
+            lower_bound=lb,
+            lower_bound_certified=certified,
+            gap=gap,
+            x_target=x_target,
+            timings=Timings(
+                wall_s=time.perf_counter() - t0,
+                build_s=run.build_s,
+                solver_s=run.solver_s,
+                simulated_parallel_s=run.sim_s,
+                synthesis_s=None if self.cost_to_go is None else _synthesis_time(self.cost_to_go),
+            ),
+            stats=SearchStats(
+                num_solves=run.solves,
+                expansions=stats["expansions"],
+                backtracks=stats["backtracks"],
+                failed_solves=run.failed,
+                postprocess_solves=run.post_solves,
+            ),
+        )
+
+    # ------------------------------------------------------------------------------ helpers
+    def _potential_names(self) -> set[str]:
+        ctg = self.cost_to_go
+        names = getattr(ctg, "potentials", None)
+        return set(names) if names is not None else set(self.gcs.vertex_names)
+
+    def _factors(self, ctg, x_target) -> dict[str, np.ndarray | None]:
+        """``F_v`` with ``J_v(x) = ||F_v [1; x]||^2`` for this query (None where J = 0)."""
+        if ctg is None:
+            return {}
+        key = (id(ctg), None if x_target is None else tuple(np.round(x_target, 12)))
+        got = self._factor_cache.get(key)
+        if got is None:
+            mats = ctg.restrict(x_target)
+            got = {}
+            for name, M in mats.items():
+                M = np.asarray(M, dtype=float)
+                got[name] = None if not np.any(M) else factor_psd(M, where=f"J of {name!r}")
+            if len(self._factor_cache) > 64:
+                self._factor_cache.clear()
+            self._factor_cache[key] = got
+        return got
+
+    def allowed(self, walk: Sequence[str], start: int = 0) -> bool:
+        """Check the visit cap and prohibited subsequences ending at or after ``start``."""
+        opts = self.options
+        if opts.max_visits_per_vertex is not None:
+            counts: dict[str, int] = {}
+            for v in walk:
+                counts[v] = counts.get(v, 0) + 1
+                if counts[v] > opts.max_visits_per_vertex:
+                    return False
+        for sub in opts.prohibited_subsequences:
+            m = len(sub)
+            for end in range(max(start, m - 1), len(walk)):
+                if tuple(walk[end - m + 1 : end + 1]) == sub:
+                    return False
+        return True
+
+    def _candidates(self, node: _Node) -> list[tuple[str, ...]]:
+        """Walks of exactly k edges from the node's vertex (shorter if they reach the target)."""
+        k = self.options.lookahead
+        out: list[tuple[str, ...]] = []
+        prefix = node.walk[:-1]
+        start = len(node.walk)
+
+        def dfs(seq: tuple[str, ...]) -> None:
+            for w in self.gcs.successors(seq[-1]):
+                if w not in self._reach:
+                    continue
+                nxt = (*seq, w)
+                if not self.allowed(prefix + nxt, start):
+                    continue
+                if w == self.target or len(nxt) - 1 == k:
+                    out.append(nxt)
+                else:
+                    dfs(nxt)
+
+        dfs((node.vertex,))
+        return out
+
+    def _expand(self, run: _Run, node: _Node, x_source) -> list[tuple[float, _Node]]:
+        """Solve every candidate of ``node``; return (score, child) in candidate order."""
+        opts = self.options
+        cands = self._candidates(node)
+        prefix_mode = opts.prefix_reoptimization
+        tasks = []
+        for c in cands:
+            F = run.factors.get(c[-1]) if run.factors else None
+            if prefix_mode:
+                tasks.append((node.walk + c[1:], x_source, F, opts.candidate_settings))
+            else:
+                tasks.append((c, node.points[-1], F, opts.candidate_settings))
+        results = run.batch(tasks)
+        children = []
+        for c, task, r in zip(cands, tasks, results):
+            if r.status not in Status.OK:
+                continue
+            walk = task[0]
+            prog = self._cache_program(walk, run, task[2])
+            ys, us = prog.unpack(r.x)
+            j = len(node.walk)  # index of the child's point in the solved walk
+            if prefix_mode:
+                points = tuple(ys[: j + 1])
+                values = tuple(us[:j])
+                steps = prog.step_costs(self.gcs, ys[: j + 1], us[:j])
+                g = float(sum(steps))
+            else:
+                points = (*node.points, ys[1])
+                values = (*node.edge_values, us[0])
+                step = prog.step_costs(self.gcs, ys[:2], us[:1])[0]
+                g = node.g + step
+            child = _Node(node.walk + (c[1],), points, values, g, c)
+            children.append((r.objective, child))
+        return children
+
+    def _cache_program(self, walk, run, F):
+        from .restriction import compile_walk
+
+        prog, _ = compile_walk(
+            self.gcs, walk, target_point=run.x_target is not None and walk[-1] == self.target,
+            terminal_rows=0 if F is None else F.shape[0], cache=self._cache,
+        )
+        return prog
+
+    def _repeats(self, node: _Node) -> bool:
+        tol = self.options.same_state_tol
+        v, x = node.walk[-1], node.points[-1]
+        for i in range(len(node.walk) - 1):
+            if node.walk[i] == v and np.max(np.abs(node.points[i] - x)) <= tol:
+                return True
+        return False
+
+    # ------------------------------------------------------------------------------ drivers
+    def _greedy(self, run: _Run, source: str, x_source, stats):
+        opts = self.options
+        root = _Node((source,), (x_source,), (), 0.0, (source,))
+        counter = 0
+        levels: list[list] = [[(0.0, counter, root)]]
+        tag_pops: dict[tuple[str, ...], int] = {}
+        while levels:
+            run.check_time()
+            Q = levels[-1]
+            if not Q:
+                levels.pop()
+                stats["backtracks"] += 1
+                continue
+            _, _, node = heapq.heappop(Q)
+            tag_pops[node.tag] = tag_pops.get(node.tag, 0) + 1
+            if tag_pops[node.tag] > opts.subpath_expansion_limit:
+                continue
+            if node.vertex == self.target:
+                return Status.SOLVED, node
+            if self._repeats(node):
+                continue
+            children = self._expand(run, node, x_source)
+            stats["expansions"] += 1
+            if stats["expansions"] >= opts.max_expansions:
+                return Status.BUDGET_EXHAUSTED, None
+            level = []
+            for score, child in children:
+                counter += 1
+                level.append((score, counter, child))
+            heapq.heapify(level)
+            levels.append(level)
+        return Status.INFEASIBLE, None
+
+    def _astar(self, run: _Run, source: str, x_source, stats):
+        opts = self.options
+        root = _Node((source,), (x_source,), (), 0.0, (source,))
+        counter = 0
+        pq = [(0.0, counter, root)]
+        deepest = 0
+        pops = 0
+        while pq:
+            run.check_time()
+            _, _, node = heapq.heappop(pq)
+            depth = len(node.walk)
+            if depth > deepest:
+                deepest = depth
+            elif depth < deepest - opts.backtracking_limit:
+                continue
+            pops += 1
+            if pops >= opts.max_expansions:
+                return Status.BUDGET_EXHAUSTED, None
+            if node.vertex == self.target:
+                return Status.SOLVED, node
+            if self._repeats(node):
+                continue
+            children = self._expand(run, node, x_source)
+            stats["expansions"] += 1
+            if not children:
+                stats["backtracks"] += 1
+            for score, child in children:
+                counter += 1
+                f = score if opts.prefix_reoptimization else node.g + score
+                heapq.heappush(pq, (f, counter, child))
+        return Status.INFEASIBLE, None
+
+    def _search_result(self, node: _Node, status: str = Status.SOLVED) -> WalkResult:
+        """A result from the search's own points (used when the final re-solve fails)."""
+        costs = []
+        for i in range(1, len(node.walk)):
+            e = self.gcs.edge(node.walk[i - 1], node.walk[i])
+            z = np.concatenate([node.points[i - 1], node.edge_values[i - 1], node.points[i]])
+            costs.append(e.cost_value(z) + sum(t(node.points[i])
+                                                for t in self.gcs.vertex(node.walk[i]).cost))
+        return WalkResult(status, node.walk, tuple(node.points), tuple(node.edge_values),
+                          tuple(costs), float(sum(costs)), reoptimized=False)
+
+
+def _synthesis_time(ctg) -> float | None:
+    b, s = getattr(ctg, "build_time", None), getattr(ctg, "solve_time", None)
+    return None if b is None or s is None else float(b) + float(s)
+
+
+_CACHES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _shared_cache(gcs: GraphOfConvexSets) -> dict:
+    return _CACHES.setdefault(gcs, {})
+
+
+def shortest_walk(
+    gcs: GraphOfConvexSets,
+    source: str,
+    x_source,
+    target: str,
+    x_target=None,
+    *,
+    cost_to_go=None,
+    options: SearchOptions | None = None,
+) -> WalkResult:
+    """Find a short walk from ``(source, x_source)`` to ``target`` by k-step lookahead search.
+
+    Parameters
+    ----------
+    gcs : GraphOfConvexSets
+    source : str
+        Source vertex; ``x_source`` must lie in its set.
+    x_source : array_like
+    target : str
+        Target vertex (no out-edges).
+    x_target : array_like, optional
+        Target point (regimes A and B); defaults to the target set when it is a point.
+    cost_to_go : CostToGo, optional
+        Lower bounds guiding the search; the result reports ``J_s(x_s)`` as ``lower_bound``.
+    options : SearchOptions, optional
+
+    Returns
+    -------
+    WalkResult
+        Verified-ready result with walk, trajectory, cost, lower bound, gap, timings and stats.
+
+    Examples
+    --------
+    >>> from gcswalk.problems.example1 import example1, X_SOURCE, X_TARGET
+    >>> r = shortest_walk(example1(), "s", X_SOURCE, "t", X_TARGET)
+    >>> r.status
+    'solved'
+    """
+    with WalkPlanner(gcs, target, cost_to_go, options) as planner:
+        return planner.solve(source, x_source, x_target)
+
+
+def default_workers() -> int:
+    """CPU count used when ``n_workers`` is None."""
+    return os.cpu_count() or 1
