@@ -409,7 +409,7 @@ class WalkPlanner:
                 values = (*node.edge_values, us[0])
                 step = prog.step_costs(self.gcs, ys[:2], us[:1])[0]
                 g = node.g + step
-            child = _Node(node.walk + (c[1],), points, values, g, c)
+            child = _Node((*node.walk, c[1]), points, values, g, c)
             children.append((r.objective, child))
         return children
 
