@@ -1,0 +1,168 @@
+"""Tests of the V-B skill-chaining problem (problems.md section 4)."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from gcswalk import Status
+from gcswalk.problems import skill_chaining as sc
+
+
+@pytest.fixture(scope="module")
+def gcs():
+    return sc.build_skill_chaining_graph()
+
+
+# ------------------------------------------------------------------------------------ graph
+def test_graph_counts_and_names(gcs):
+    assert len(gcs.vertices) == 22
+    assert len(gcs.edges) == 120
+    names = set(gcs.vertex_names)
+    for s in sc.ORDERS:
+        assert {f"source {s}", f"move arm {s}"} <= names
+    for i in range(3):
+        assert {f"move {i}", f"flip left {i}", f"flip right {i}"} <= names
+    assert "target" in names
+    dims = {v.name: v.dim for v in gcs.vertices}
+    assert dims["source 012"] == 12 and dims["move arm 210"] == 13
+    assert dims["move 1"] == 12 and dims["flip left 2"] == 11 and dims["target"] == 8
+    gcs.validate(target="target")
+
+
+def test_edge_rule_counts_costs_and_surrogates(gcs):
+    kinds: dict[str, int] = {}
+    for e in gcs.edges:
+        key = f"{e.tail.rsplit(' ', 1)[0]} -> {e.head.rsplit(' ', 1)[0]}"
+        kinds[key] = kinds.get(key, 0) + 1
+        if e.head == "target":
+            assert e.edge_var_dim == 0
+            assert e.cost_value(np.zeros(e.z_dim)) == 0.0
+            assert e.surrogate_cost is not None
+            assert e.surrogate_cost[0](np.zeros(e.z_dim)) == pytest.approx(5.0)
+        else:
+            assert e.edge_var_dim == 1 and e.surrogate_cost is None
+            z = np.zeros(e.z_dim)
+            z[e.n_tail] = 3.0  # u = 3 -> 1 + 0.5 * 3
+            assert e.cost_value(z) == pytest.approx(2.5)
+    assert kinds == {
+        "source -> move arm": 6, "move arm -> target": 6, "move -> move arm": 18,
+        "move arm -> move": 18, "move arm -> flip left": 18, "move arm -> flip right": 18,
+        "flip left -> move arm": 18, "flip right -> move arm": 18,
+    }
+    g1 = sc.build_skill_chaining_graph(displacement_weight=1.0)
+    e = g1.edge("source 012", "move arm 012")
+    z = np.zeros(e.z_dim)
+    z[e.n_tail] = 3.0
+    assert e.cost_value(z) == pytest.approx(4.0)
+
+
+def _random_states(rng, n):
+    """States with sizes, target and arm in range and objects inside the workspace."""
+    w = rng.uniform(sc.SIZE_MIN, sc.SIZE_MAX, (n, 3))
+    h = rng.uniform(sc.SIZE_MIN, sc.SIZE_MAX, (n, 3))
+    x = rng.uniform(w, 10.0 - w)
+    p = rng.uniform(0.5, 9.5, (n, 1))
+    tb = rng.uniform(0.0, 5.0, (n, 1))
+    tu = tb + rng.uniform(0.0, 5.0, (n, 1))
+    return np.hstack([x, p, w, h, tb, tu])
+
+
+def test_sources_partition_collision_free_states(gcs):
+    rng = np.random.default_rng(3)
+    states = _random_states(rng, 4000)
+    free = overlapping = 0
+    for y in states:
+        x, w = y[:3], y[4:7]
+        o = np.argsort(x)
+        collision_free = bool(np.all(x[o[:-1]] + w[o[:-1]] < x[o[1:]] - w[o[1:]]))
+        inside = [s for s in sc.ORDERS if gcs.vertex(f"source {s}").set.contains(y, tol=0.0)]
+        if collision_free:
+            free += 1
+            assert inside == ["".join(map(str, o))]
+        else:
+            overlapping += 1
+            assert inside == []
+    assert free > 200 and overlapping > 200
+
+
+def test_prohibited_subsequences_are_vertex_lists(gcs):
+    P = sc.prohibited_subsequences()
+    assert P == sc.PROHIBITED
+    assert len(P) == 18 + 72
+    assert ("move 1", "move arm 201", "move 1") in P
+    assert ("flip left 2", "move arm 012", "flip right 2") in P
+    assert ("move 1", "move arm 201", "move 2") not in P
+    for seq in P:
+        assert isinstance(seq, tuple) and all(isinstance(v, str) for v in seq)
+        assert all(gcs.has_edge(a, b) for a, b in itertools.pairwise(seq))
+
+
+# ------------------------------------------------------------------------------ instances
+def test_simple_flip_one_fixed_walk_reproduces_10_95(gcs):
+    inst = sc.SIMPLE_FLIP_ONE
+    assert inst.source_vertex() == "source 012"
+    res = sc.solve_fixed_walk(inst, sc.SIMPLE_FLIP_ONE_WALK, gcs)
+    assert res.status == Status.SOLVED
+    assert res.cost == pytest.approx(10.95, abs=1e-6)
+    np.testing.assert_allclose(res.step_costs, [2.75, 3.2, 1.5, 2.5, 1.0, 0.0], atol=1e-6)
+    fa = sc.final_arrangement(res)
+    np.testing.assert_allclose(fa["x"], [0.5, 1.5, 2.6], atol=1e-6)
+    np.testing.assert_allclose(fa["w"], [0.5, 0.5, 0.5], atol=1e-6)  # object 2 flipped
+    np.testing.assert_allclose(fa["h"], [0.5, 0.5, 1.0], atol=1e-6)
+    assert sc.check_final_arrangement(inst, res)["ok"]
+    # the paper's cost factor 1: 5 + (3.5 + 4.4 + 1 + 3 + 0) = 16.9 on the same walk
+    g1 = sc.build_skill_chaining_graph(displacement_weight=1.0)
+    assert sc.solve_fixed_walk(inst, sc.SIMPLE_FLIP_ONE_WALK, g1).cost == pytest.approx(
+        16.9, abs=1e-6)
+
+
+def test_fig7_instance(gcs):
+    inst = sc.FIG7
+    assert inst.source_vertex() == "source 210"
+    np.testing.assert_allclose(inst.initial_state(),
+                               [9.5, 7.8, 2.5, 5, 0.4, 0.9, 1.1, 0.4, 0.6, 0.5, 6.8, 10])
+    assert inst.is_feasible(gcs)
+    # without flips the objects cannot all fit: 2 * (0.4 + 0.9 + 1.1) = 4.8 > 3.2
+    assert 2 * sum(inst.w) > inst.target[1] - inst.target[0]
+    # a walk without flips is infeasible
+    walk = ("source 210", "move arm 210", "move 2", "move arm 102", "move 0", "move arm 102",
+            "target")
+    assert sc.solve_fixed_walk(inst, walk, gcs).status == Status.INFEASIBLE
+
+
+def test_random_generator_deterministic_and_feasible(gcs):
+    a = sc.random_instances(100, seed=0)
+    b = sc.random_instances(100, seed=0)
+    c = sc.random_instances(5, seed=1)
+    assert a == b and len(a) == 100
+    assert a[:5] != c
+    for inst in a:
+        assert inst.is_feasible(gcs)
+        assert gcs.vertex(inst.source_vertex()).set.contains(inst.initial_state())
+        w, h = np.array(inst.w), np.array(inst.h)
+        assert np.all((w >= 0.4) & (w <= 1.3) & (h >= 0.4) & (h <= 1.3))
+        tb, tu = inst.target
+        assert 0 <= tb <= tu <= 10
+        assert 2 * np.minimum(w, h).sum() + 0.1 <= tu - tb + 1e-12
+    # flips are sometimes needed, sometimes not
+    need = [2 * sum(i.w) > i.target[1] - i.target[0] for i in a]
+    assert 0 < sum(need) < 100
+
+
+def test_instance_lookup():
+    assert sc.instance_by_name("fig7") is sc.FIG7
+    assert sc.instance_by_name("simple") is sc.SIMPLE_FLIP_ONE
+    assert sc.instance_by_name("random", seed=2) == sc.random_instances(1, 2)[0]
+    with pytest.raises(Exception, match="unknown"):
+        sc.instance_by_name("nope")
+
+
+def test_plot_solution_writes_png(gcs, tmp_path):
+    res = sc.solve_fixed_walk(sc.SIMPLE_FLIP_ONE, sc.SIMPLE_FLIP_ONE_WALK, gcs)
+    out = tmp_path / "simple.png"
+    sc.plot_solution(sc.SIMPLE_FLIP_ONE, res, out)
+    data = out.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
