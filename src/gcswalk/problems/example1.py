@@ -115,3 +115,80 @@ def plot_example1(gcs: GraphOfConvexSets, walk_result, path_result=None, path=No
         return fig
     save_figure(fig, path)
     return None
+
+
+def run_demo(plot=None, lookahead: int = 2, bound: bool = True) -> dict:
+    """Synthesize the lower bound, search the shortest walk, check it by enumeration.
+
+    Parameters
+    ----------
+    plot : str or os.PathLike, optional
+        Write the Fig. 2-style picture here.
+    lookahead : int
+        Search lookahead ``k``.
+    bound : bool
+        Synthesize and use the cost-to-go lower bound (else a zero heuristic).
+
+    Returns
+    -------
+    dict
+        The demo summary (keys documented in :mod:`gcswalk.cli`).
+    """
+    import time
+
+    from ..baselines.enumerate import enumerate_walks
+    from ..search import SearchOptions, shortest_walk
+    from ..verify import verify_walk
+
+    g = example1()
+    ctg = None
+    if bound:
+        from ..costtogo import PushUp, synthesize_cost_to_go
+
+        ctg = synthesize_cost_to_go(g, "t", push_up=[PushUp.dirac("s", X_SOURCE)])
+    walk = shortest_walk(g, "s", X_SOURCE, "t", X_TARGET, cost_to_go=ctg,
+                         options=SearchOptions(lookahead=lookahead))
+    t0 = time.perf_counter()
+    exact = enumerate_walks(g, "s", X_SOURCE, "t", X_TARGET, max_steps=12)
+    spp = enumerate_walks(g, "s", X_SOURCE, "t", X_TARGET, max_steps=12, paths_only=True)
+    check_s = time.perf_counter() - t0
+    report = verify_walk(g, walk)
+    if plot is not None:
+        plot_example1(g, walk, spp.best, plot)
+    out = summary_dict("example1", g, walk, report.ok)
+    out["enumeration"] = {
+        "walk": list(exact.ranked[0][0]),
+        "cost": exact.ranked[0][1],
+        "path": list(spp.ranked[0][0]),
+        "path_cost": spp.ranked[0][1],
+        "num_solves": exact.num_solves + spp.num_solves,
+        "wall_s": check_s,
+    }
+    return out
+
+
+def summary_dict(problem: str, gcs: GraphOfConvexSets, result, verified: bool) -> dict:
+    """The stable demo keys of the command line's ``--json`` output."""
+    d = result.to_dict()
+    t = d["timings"]
+    return {
+        "problem": problem,
+        "graph": {"vertices": len(gcs.vertices), "edges": len(gcs.edges)},
+        "status": d["status"],
+        "walk": d["walk"],
+        "cost": d["cost"],
+        "lower_bound": d["lower_bound"],
+        "lower_bound_certified": d["lower_bound_certified"],
+        "gap": d["gap"],
+        "verified": bool(verified),
+        "timings": {
+            "wall_s": t["wall_s"],
+            "solver_s": t["solver_s"],
+            "build_s": t["build_s"],
+            "simulated_parallel_s": t["simulated_parallel_s"],
+            "synthesis_s": t["synthesis_s"],
+        },
+        "num_solves": d["num_solves"],
+        "stats": d["stats"],
+        "message": d["message"],
+    }

@@ -1,0 +1,101 @@
+import numpy as np
+import pytest
+
+from gcswalk import (
+    Box,
+    Dynamics,
+    Ellipsoid,
+    GCSModelError,
+    GraphOfConvexSets,
+    InfeasibleQueryError,
+    Point,
+    Status,
+    edge_l2_distance,
+    edge_squared_distance,
+    solve_restriction,
+)
+from gcswalk.problems.example1 import X_SOURCE, X_TARGET, example1
+from gcswalk.restriction import compile_walk
+
+
+@pytest.mark.parametrize("segment", ["inequalities", "box"])
+def test_example1_fixed_walks(segment):
+    g = example1(segment=segment)
+    spp = solve_restriction(g, list("sabct"), X_SOURCE, X_TARGET)
+    swp = solve_restriction(g, list("saaabcbt"), X_SOURCE, X_TARGET)
+    assert spp.status == Status.SOLVED
+    assert spp.cost == pytest.approx(35.324, abs=1e-3)
+    assert swp.cost == pytest.approx(28.508125, abs=1e-4)
+    expected = [(0, 0), (2, 0.1875), (3, 0.375), (4, 0.5625), (6, 0.75), (7, -0.8), (8, 0.75),
+                (10, 0)]
+    np.testing.assert_allclose(np.array(swp.trajectory), expected, atol=1e-5)
+    assert sum(swp.step_costs) == pytest.approx(swp.cost)
+    assert swp.num_solves == 1
+
+
+def test_cached_resolve_only_swaps_vectors():
+    g = GraphOfConvexSets()
+    g.add_vertex("s", Box([-5, -5], [5, 5]))
+    g.add_vertex("a", Box([0, 0], [1, 1]))
+    g.add_vertex("t", Box([-5, -5], [5, 5]))
+    cost = edge_squared_distance(2, constant=1.0)
+    g.add_edge("s", "a", cost=cost)
+    g.add_edge("a", "t", cost=cost)
+    r1 = solve_restriction(g, ["s", "a", "t"], [-2, 0.5], [3, 0.5])
+    assert r1.timings.build_s > 0
+    r2 = solve_restriction(g, ["s", "a", "t"], [-1, 0.5], [2, 0.5])
+    assert r2.timings.build_s == 0
+    # from (-1, .5) through a at (x, .5) to (2, .5): x in [0, 1]; 2 + (x+1)^2 + (2-x)^2, x = .5
+    assert r2.cost == pytest.approx(2 + 1.5**2 + 1.5**2, abs=1e-6)
+    prog, cached = compile_walk(g, ["s", "a", "t"], target_point=True)
+    assert cached
+
+
+def test_dynamics_edge_variables_norm_cost_and_ellipsoid():
+    g = GraphOfConvexSets()
+    g.add_vertex("x0", Box([-1], [1]))
+    g.add_vertex("x1", Box([-10], [10]))
+    g.add_vertex("x2", Ellipsoid.ball([0.0], 0.25))
+    dyn = Dynamics([0], [[1.0]], [[1.0]], [0.0])
+    U = Box([-0.5], [0.5])
+    g.add_edge("x0", "x1", edge_var_set=U, dynamics=dyn, cost=edge_l2_distance(1, edge_var_dim=1))
+    g.add_edge("x1", "x2", edge_var_set=U, dynamics=dyn, cost=edge_l2_distance(1, edge_var_dim=1))
+    r = solve_restriction(g, ["x0", "x1", "x2"], [1.0])
+    assert r.status == Status.SOLVED
+    # needs to move from 1 to 0.25 with |u| <= 0.5 per step: cost = 0.75
+    assert r.cost == pytest.approx(0.75, abs=1e-6)
+    assert abs(r.trajectory[2][0]) <= 0.25 + 1e-7
+    bad = solve_restriction(g, ["x0", "x1", "x2"], [1.0], [-0.2])
+    assert bad.status == Status.INFEASIBLE and not bad.success
+
+
+def test_intersection_flag():
+    g = GraphOfConvexSets()
+    g.add_vertex("a", Box([0, 0], [2, 2]))
+    g.add_vertex("b", Box([1, 1], [4, 4]))
+    g.add_edge("a", "b", intersect=True, cost=edge_squared_distance(2))
+    r = solve_restriction(g, ["a", "b"], [0, 0])
+    np.testing.assert_allclose(r.trajectory[1], [1, 1], atol=1e-6)
+
+
+def test_query_errors_name_the_vertex():
+    g = example1()
+    with pytest.raises(InfeasibleQueryError, match="outside the set of vertex 's'"):
+        solve_restriction(g, list("sabct"), [1.0, 0.0], X_TARGET)
+    with pytest.raises(InfeasibleQueryError, match="dimension 3"):
+        solve_restriction(g, list("sabct"), [0.0, 0.0, 0.0], X_TARGET)
+    with pytest.raises(GCSModelError, match="missing edge"):
+        solve_restriction(g, list("sbt"), X_SOURCE, X_TARGET)
+    with pytest.raises(GCSModelError, match="at least two"):
+        solve_restriction(g, ["s"], X_SOURCE)
+
+
+def test_terminal_cost():
+    g = GraphOfConvexSets()
+    g.add_vertex("s", Point([0.0]))
+    g.add_vertex("a", Box([-1], [1]))
+    g.add_edge("s", "a", cost=edge_squared_distance(1))
+    T = np.array([[1.0, -1.0], [-1.0, 1.0]])  # (1 - x)^2
+    r = solve_restriction(g, ["s", "a"], [0.0], terminal=T)
+    np.testing.assert_allclose(r.trajectory[1], [0.5], atol=1e-6)
+    assert r.cost == pytest.approx(0.25, abs=1e-6)  # the reported cost excludes the terminal term

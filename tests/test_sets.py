@@ -1,0 +1,101 @@
+import numpy as np
+import pytest
+
+from gcswalk import (
+    Box,
+    CartesianProduct,
+    Ellipsoid,
+    GCSModelError,
+    HPolytope,
+    Intersection,
+    Point,
+)
+
+
+def test_point_rows_and_membership():
+    p = Point([1.0, 2.0])
+    assert p.dim == 2 and p.is_point
+    assert p.contains([1.0, 2.0]) and not p.contains([1.0, 2.1])
+    C, d = p.equality_rows()
+    np.testing.assert_array_equal(C @ [1.0, 2.0], d)
+
+
+def test_box_chebyshev_bbox_and_fixed_coordinates():
+    b = Box([0, 0], [4, 2])
+    c, r = b.chebyshev_center()
+    np.testing.assert_allclose(c, [2, 1])
+    assert r == pytest.approx(1.0)
+    seg = Box([6, 0.75], [8, 0.75])
+    assert seg.equality_rows()[0].shape == (1, 2)
+    assert seg.contains([7, 0.75]) and not seg.contains([7, 0.76])
+
+
+def test_polytope_chebyshev_emptiness_boundedness():
+    tri = HPolytope([[-1, 0], [0, -1], [1, 1]], [0, 0, 1])
+    c, r = tri.chebyshev_center()
+    assert r == pytest.approx(1 / (2 + np.sqrt(2)), abs=1e-9)
+    assert tri.contains(c)
+    assert HPolytope([[1.0], [-1.0]], [0.0, -1.0]).is_empty()  # x <= 0 and x >= 1
+    assert not HPolytope([[1.0, 0.0]], [1.0]).is_bounded()
+    lo, hi = tri.bounding_box()
+    np.testing.assert_allclose(lo, [0, 0], atol=1e-9)
+    np.testing.assert_allclose(hi, [1, 1], atol=1e-9)
+
+
+def test_redundant_rows_are_removed():
+    A = np.vstack([np.eye(2), -np.eye(2), [[1, 1]], [[1, 0]], [[2, 0]]])
+    b = np.array([1, 1, 1, 1, 5, 2, 2])
+    P = HPolytope(A, b).remove_redundant_rows()
+    assert P.A.shape[0] == 4
+    rng = np.random.default_rng(0)
+    for x in rng.uniform(-3, 3, size=(200, 2)):
+        assert HPolytope(A, b).contains(x) == P.contains(x)
+
+
+def test_ellipsoid_and_intersection():
+    e = Ellipsoid.ball([2.0, 1.0], 1.5)
+    assert e.contains([3.0, 1.0]) and not e.contains([3.6, 1.0])
+    lo, hi = e.bounding_box()
+    np.testing.assert_allclose(lo, [0.5, -0.5])
+    cap = Intersection(Box([-1, -1], [1, 1]), [Ellipsoid.ball([1, 1], 1)])
+    c, r = cap.chebyshev_center()
+    assert r == pytest.approx(np.sqrt(2) - 1, abs=1e-6)
+    assert cap.contains(c)
+    assert Intersection(Box([-1, -1], [1, 1]), [Ellipsoid.ball([3, 3], 1)]).is_empty()
+
+
+def test_cartesian_product_rows():
+    S = CartesianProduct(Box([0], [1]), Point([5.0]), Ellipsoid.ball([0.0, 0.0], 2.0))
+    assert S.dim == 4
+    assert S.contains([0.5, 5.0, 1.0, 1.0])
+    assert not S.contains([0.5, 4.0, 1.0, 1.0])
+    assert not S.contains([0.5, 5.0, 2.0, 1.0])
+
+
+def test_hit_and_run_is_seeded_uniform_and_inside():
+    tri = HPolytope([[-1, 0], [0, -1], [1, 1]], [0, 0, 1])
+    x = tri.sample(4000, seed=3)
+    y = tri.sample(4000, seed=3)
+    np.testing.assert_array_equal(x, y)
+    assert all(tri.contains(p) for p in x)
+    np.testing.assert_allclose(x.mean(axis=0), [1 / 3, 1 / 3], atol=0.03)
+    seg = HPolytope([[1.0, 0.0], [-1.0, 0.0]], [8.0, -6.0], C=[[0.0, 1.0]], d=[0.75])
+    s = seg.sample(500, seed=0)
+    np.testing.assert_allclose(s[:, 1], 0.75)
+    assert s[:, 0].min() >= 6 - 1e-9 and s[:, 0].max() <= 8 + 1e-9
+
+
+@pytest.mark.parametrize(
+    "make, match",
+    [
+        (lambda: Box([0, 1], [1, 0]), "empty"),
+        (lambda: Box([0, np.nan], [1, 1]), "NaN"),
+        (lambda: Point([np.inf]), "NaN or inf"),
+        (lambda: HPolytope([[1.0, 0.0]], [1.0, 2.0]), "entries"),
+        (lambda: Ellipsoid([[1.0, 0.0], [0.0, 0.0]], [0, 0]), "singular"),
+        (lambda: Intersection(Box([0], [1]), [Ellipsoid.ball([0, 0], 1)]), "dimensions"),
+    ],
+)
+def test_bad_sets_raise_model_errors(make, match):
+    with pytest.raises(GCSModelError, match=match):
+        make()
