@@ -57,6 +57,7 @@ __all__ = [
     "SIMPLE_FLIP_ONE_WALK",
     "SIZE_MAX",
     "SIZE_MIN",
+    "SPP_LAYERS",
     "TARGET",
     "WORKSPACE",
     "Instance",
