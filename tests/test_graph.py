@@ -49,7 +49,8 @@ def test_dynamics_rows():
     [
         (lambda g: g.add_vertex("a", Box([0], [1])), "vertex 'a': duplicate"),
         (lambda g: g.add_edge("a", "zz"), "unknown vertex 'zz'"),
-        (lambda g: g.add_vertex("u", HPolytope([[1.0, 0.0]], [1.0])), "vertex 'u': set is unbounded"),
+        (lambda g: g.add_vertex("u", HPolytope([[1.0, 0.0]], [1.0])),
+         "vertex 'u': set is unbounded"),
         (lambda g: g.add_vertex("e", HPolytope([[1.0], [-1.0]], [0.0, -1.0])), "set is empty"),
         (lambda g: g.add_edge("a", "b", cost=QuadraticCost(np.diag([1.0, -1, 0, 0]))),
          r"edge \('a', 'b'\): cost matrix is not PSD"),

@@ -47,7 +47,7 @@ def test_cached_resolve_only_swaps_vectors():
     assert r2.timings.build_s == 0
     # from (-1, .5) through a at (x, .5) to (2, .5): x in [0, 1]; 2 + (x+1)^2 + (2-x)^2, x = .5
     assert r2.cost == pytest.approx(2 + 1.5**2 + 1.5**2, abs=1e-6)
-    prog, cached = compile_walk(g, ["s", "a", "t"], target_point=True)
+    _, cached = compile_walk(g, ["s", "a", "t"], target_point=True)
     assert cached
 
 

@@ -57,6 +57,7 @@ def test_ellipsoid_and_intersection():
     assert e.contains([3.0, 1.0]) and not e.contains([3.6, 1.0])
     lo, hi = e.bounding_box()
     np.testing.assert_allclose(lo, [0.5, -0.5])
+    np.testing.assert_allclose(hi, [3.5, 2.5])
     cap = Intersection(Box([-1, -1], [1, 1]), [Ellipsoid.ball([1, 1], 1)])
     c, r = cap.chebyshev_center()
     assert r == pytest.approx(np.sqrt(2) - 1, abs=1e-6)
