@@ -10,20 +10,42 @@ Everything in this module is an ordinary user of the graph model:
 from __future__ import annotations
 
 import importlib.resources
+import itertools
+import math
 import os
-from collections.abc import Mapping
+import time
+import weakref
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import yaml
 from scipy.optimize import linprog
 
-from .errors import GCSModelError
-from .sets import HPolytope
+from .costs import QuadraticCost, quadratic_on
+from .errors import GCSModelError, InfeasibleQueryError
+from .graph import Dynamics, Edge, GraphOfConvexSets
+from .results import WalkResult
+from .sets import Box, CartesianProduct, HPolytope, Point
 
 __all__ = [
     "IIWA_REGIONS_RESOURCE",
+    "LimitsReport",
+    "MotionGraph",
+    "MotionPlanningSpec",
+    "build_motion_graph",
+    "check_motion_limits",
+    "control_point_matrices",
+    "default_retime_subset_size",
+    "edge_dt",
     "load_regions_yaml",
+    "make_retime_hook",
+    "motion_edge_kwargs",
+    "motion_graph_of",
     "overlap_pairs",
+    "retime_blocks",
+    "retime_walk",
+    "sample_trajectory",
 ]
 
 #: Name of the packaged region file (inside ``gcswalk/data``).
@@ -141,3 +163,843 @@ def _as_poly(S) -> HPolytope:
     if C.shape[0] or S.ellipsoid_rows():
         raise GCSModelError(f"overlap test needs full-dimensional polytopes, got {S!r}")
     return HPolytope(A, b)
+
+
+# ================================================================================================
+# the motion-planning graph
+# ================================================================================================
+
+_ORDERS = ("acceleration", "jerk")
+
+
+def _limits(name: str, v, n: int | None = None) -> tuple[float, ...]:
+    arr = np.asarray(v, dtype=float).reshape(-1)
+    if n is not None and arr.size != n:
+        raise GCSModelError(f"MotionPlanningSpec.{name} must have {n} entries, got {arr.size}")
+    if arr.size == 0 or not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+        raise GCSModelError(f"MotionPlanningSpec.{name} must be finite and positive, got {arr}")
+    return tuple(float(x) for x in arr)
+
+
+@dataclass(frozen=True)
+class MotionPlanningSpec:
+    """Limits, time step and costs of a motion-planning graph through convex regions.
+
+    Parameters
+    ----------
+    velocity_limits, acceleration_limits : sequence of float
+        Element-wise bounds ``|q̇| <= v_max`` and ``|q̈| <= a_max`` (one entry per coordinate).
+    jerk_limits : sequence of float, optional
+        ``|q⃛| <= j_max``; required for ``order="jerk"``.
+    dt : float
+        Duration of one region visit (one edge traversal) in the graph; re-timing
+        (:func:`retime_walk`) changes it per step through edge overrides.
+    order : {"acceleration", "jerk"}
+        ``"acceleration"``: knots ``(q, q̇)``, a constant acceleration per visit (quadratic
+        pieces).  ``"jerk"``: knots ``(q, q̇, q̈)``, a constant jerk per visit (cubic pieces).
+    contain_control_points : bool
+        Also keep the inner Bézier control points of every piece in the visited (tail) region,
+        which certifies containment of the whole piece (convex-hull property).
+    control_weight : float
+        Weight ``w`` of the edge cost ``Δt + w ||u||²`` (``u`` the acceleration or jerk).
+    surrogate_delta : float or None
+        ``δ`` of the synthesis surrogate ``l + δ(||q_u - q_t||² + ||q_v - q_t||²)``; ``None``
+        for no surrogate (then the synthesized bound stays certified).
+    """
+
+    velocity_limits: tuple[float, ...]
+    acceleration_limits: tuple[float, ...]
+    jerk_limits: tuple[float, ...] | None = None
+    dt: float = 0.25
+    order: str = "acceleration"
+    contain_control_points: bool = False
+    control_weight: float = 1e-4
+    surrogate_delta: float | None = 0.01
+
+    def __post_init__(self) -> None:
+        v = _limits("velocity_limits", self.velocity_limits)
+        object.__setattr__(self, "velocity_limits", v)
+        object.__setattr__(
+            self, "acceleration_limits", _limits("acceleration_limits", self.acceleration_limits,
+                                                 len(v))
+        )
+        if self.jerk_limits is not None:
+            j = _limits("jerk_limits", self.jerk_limits, len(v))
+            object.__setattr__(self, "jerk_limits", j)
+        if self.order not in _ORDERS:
+            raise GCSModelError(f"MotionPlanningSpec.order must be one of {_ORDERS}, "
+                                f"got {self.order!r}")
+        if self.order == "jerk" and self.jerk_limits is None:
+            raise GCSModelError("MotionPlanningSpec: order='jerk' needs jerk_limits")
+        if not (np.isfinite(self.dt) and self.dt > 0):
+            raise GCSModelError(f"MotionPlanningSpec.dt must be positive, got {self.dt}")
+        if not (np.isfinite(self.control_weight) and self.control_weight >= 0):
+            raise GCSModelError(
+                f"MotionPlanningSpec.control_weight must be >= 0, got {self.control_weight}"
+            )
+        if self.surrogate_delta is not None and not (
+            np.isfinite(self.surrogate_delta) and self.surrogate_delta >= 0
+        ):
+            raise GCSModelError(
+                f"MotionPlanningSpec.surrogate_delta must be >= 0 or None, "
+                f"got {self.surrogate_delta}"
+            )
+
+    @property
+    def n(self) -> int:
+        """Configuration dimension."""
+        return len(self.velocity_limits)
+
+    @property
+    def derivatives(self) -> int:
+        """Number of blocks in a knot: 2 (q, q̇) or 3 (q, q̇, q̈)."""
+        return 2 if self.order == "acceleration" else 3
+
+    @property
+    def state_dim(self) -> int:
+        """Dimension of a knot ``x``."""
+        return self.derivatives * self.n
+
+    @property
+    def control_limits(self) -> np.ndarray:
+        """Bounds of the edge variable (acceleration or jerk)."""
+        lim = self.acceleration_limits if self.order == "acceleration" else self.jerk_limits
+        return np.asarray(lim, dtype=float)
+
+    def replace(self, **changes) -> MotionPlanningSpec:
+        """A copy with some fields changed."""
+        return replace(self, **changes)
+
+
+def _transition(spec: MotionPlanningSpec, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """(A, B) with x(dt) = A x + B u for the chain of integrators held at a constant u."""
+    n, m = spec.n, spec.derivatives
+    I = np.eye(n)
+    A = np.zeros((m * n, m * n))
+    B = np.zeros((m * n, n))
+    for r in range(m):
+        for c in range(r, m):
+            k = c - r
+            A[r * n:(r + 1) * n, c * n:(c + 1) * n] = I * dt**k / math.factorial(k)
+        k = m - r
+        B[r * n:(r + 1) * n] = I * dt**k / math.factorial(k)
+    return A, B
+
+
+def control_point_matrices(spec: MotionPlanningSpec, dt: float) -> list[np.ndarray]:
+    """Matrices ``M`` with the inner Bézier control points of a piece equal to ``M x_u``.
+
+    Acceleration order: the quadratic piece's middle point ``q + q̇ Δt/2``.  Jerk order: the cubic
+    piece's points ``q + q̇ Δt/3`` and ``q + 2 q̇ Δt/3 + q̈ Δt²/6``.  (The end points are knots.)
+    """
+    n = spec.n
+    I = np.eye(n)
+    if spec.order == "acceleration":
+        return [np.hstack([I, 0.5 * dt * I])]
+    return [
+        np.hstack([I, dt / 3 * I, 0 * I]),
+        np.hstack([I, 2 * dt / 3 * I, dt**2 / 6 * I]),
+    ]
+
+
+def _piece_rows(spec, R_tail: HPolytope, dt: float, s: int, nz: int):
+    """Edge inequalities on z: control points in the tail region; jerk: mid velocity limit."""
+    n = spec.n
+    G, h = [], []
+    if spec.contain_control_points:
+        for M in control_point_matrices(spec, dt):
+            g = np.zeros((R_tail.A.shape[0], nz))
+            g[:, :s] = R_tail.A @ M
+            G.append(g)
+            h.append(R_tail.b)
+    if spec.order == "jerk":
+        # velocity along a cubic piece is a quadratic Bézier with middle point q̇ + q̈ Δt/2
+        v = np.asarray(spec.velocity_limits)
+        M = np.zeros((n, nz))
+        M[:, n:2 * n] = np.eye(n)
+        M[:, 2 * n:3 * n] = 0.5 * dt * np.eye(n)
+        G += [M, -M]
+        h += [v, v]
+    if not G:
+        return None
+    return np.vstack(G), np.concatenate(h)
+
+
+def _edge_costs(spec, s: int, n_head: int, dt: float, surrogate_point):
+    """True cost Δt + w||u||² and the surrogate l + δ(||q_u - p||² + ||q_v - p||²) on z."""
+    n = spec.n
+    nz = s + n + n_head
+    u_idx = np.arange(s, s + n)
+    cost = quadratic_on(nz, u_idx, spec.control_weight * np.eye(n), None, dt)
+    if spec.surrogate_delta is None or surrogate_point is None:
+        return cost, None
+    p = np.asarray(surrogate_point, dtype=float)
+    d = spec.surrogate_delta
+    Q = np.array(cost.Q)
+    q = np.array(cost.q)
+    c = cost.c
+    for idx in (np.arange(n), np.arange(s + n, s + 2 * n)):
+        Q[np.ix_(idx, idx)] += d * np.eye(n)
+        q[idx] += -2 * d * p
+        c += d * float(p @ p)
+    return cost, QuadraticCost(Q, q, c)
+
+
+def motion_edge_kwargs(
+    spec: MotionPlanningSpec,
+    R_tail: HPolytope,
+    dt: float,
+    *,
+    to_target: bool = False,
+    intersect: bool = False,
+    surrogate_point=None,
+    products: str | None = None,
+) -> dict:
+    """Keyword arguments of :meth:`GraphOfConvexSets.add_edge` for one motion edge.
+
+    Parameters
+    ----------
+    spec : MotionPlanningSpec
+    R_tail : HPolytope
+        The visited (tail) region.
+    dt : float
+        Duration of the visit.
+    to_target : bool
+        Edge into the target vertex (head point is a configuration ``q_t``): the piece ends at
+        ``q_t`` at rest.
+    intersect : bool
+        The end knot must also lie in the tail region (overlap edges).
+    surrogate_point : array_like, optional
+        ``q_t`` used in the synthesis surrogate (``None``: no surrogate).
+    products : str, optional
+        Per-edge S-procedure products override.
+
+    Returns
+    -------
+    dict
+    """
+    n, s = spec.n, spec.state_dim
+    A, B = _transition(spec, dt)
+    n_head = n if to_target else s
+    nz = s + n + n_head
+    if to_target:
+        dyn = Dynamics(tuple(range(n)), A[:n], B[:n])
+        H = np.zeros((s - n, nz))
+        H[:, :s] = A[n:]
+        H[:, s:s + n] = B[n:]
+        eqs = (H, np.zeros(s - n))
+    else:
+        dyn = Dynamics(tuple(range(s)), A, B)
+        eqs = None
+    cost, sur = _edge_costs(spec, s, n_head, dt, surrogate_point)
+    lim = spec.control_limits
+    kw = dict(
+        cost=cost,
+        surrogate_cost=sur,
+        edge_var_set=Box(-lim, lim),
+        inequalities=_piece_rows(spec, R_tail, dt, s, nz),
+        equalities=eqs,
+        dynamics=dyn,
+        intersect=bool(intersect) and not to_target,
+        products=products,
+    )
+    return kw
+
+
+def edge_dt(edge: Edge, spec: MotionPlanningSpec) -> float:
+    """The visit duration Δt of a motion edge, read back from its dynamics."""
+    return float(edge.dynamics.A[0, spec.n])
+
+
+@dataclass(frozen=True, eq=False)
+class MotionGraph:
+    """A motion-planning graph of convex regions and what is needed to query and check it.
+
+    Build with :func:`build_motion_graph`.  ``gcs`` is an ordinary
+    :class:`~gcswalk.GraphOfConvexSets`: region vertices carry knots ``x = (q, q̇[, q̈])``, the
+    target vertex (if any) a configuration ``q_t``.
+
+    Attributes
+    ----------
+    gcs : GraphOfConvexSets
+    spec : MotionPlanningSpec
+    regions : dict of str to HPolytope
+    pairs : tuple of (str, str, float)
+        Overlapping region pairs with the Chebyshev radius of their intersection.
+    target : str or None
+        Name of the target vertex.
+    target_region : str or None
+        The region the target vertex is entered from.
+    target_point : numpy.ndarray or None
+        ``q_t`` for a fixed-target graph; ``None`` when the target vertex is the whole target
+        region (goal-conditioned synthesis, regime A).
+    surrogate_point : numpy.ndarray or None
+        The ``q_t`` used in the synthesis surrogate (see :func:`build_motion_graph`).
+    """
+
+    gcs: GraphOfConvexSets
+    spec: MotionPlanningSpec
+    regions: dict
+    pairs: tuple
+    target: str | None = None
+    target_region: str | None = None
+    target_point: np.ndarray | None = None
+    surrogate_point: np.ndarray | None = None
+    _overrides: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def goal_conditioned(self) -> bool:
+        """True when the target vertex is a set (each query picks ``q_t`` in it)."""
+        return self.target is not None and self.target_point is None
+
+    @property
+    def certified(self) -> bool:
+        """False when the edges carry a synthesis surrogate (the bound is then not certified)."""
+        return not any(e.surrogate_cost is not None for e in self.gcs.edges)
+
+    def source_state(self, q) -> np.ndarray:
+        """The knot ``(q, 0[, 0])`` of a configuration at rest."""
+        q = np.asarray(q, dtype=float).reshape(-1)
+        if q.size != self.spec.n:
+            raise InfeasibleQueryError(
+                f"configuration has {q.size} entries, the robot has {self.spec.n}"
+            )
+        return np.concatenate([q, np.zeros(self.spec.state_dim - self.spec.n)])
+
+    def regions_containing(self, q, tol: float = 0.0) -> list[str]:
+        """Names of the regions containing ``q`` (with slack ``tol``)."""
+        q = np.asarray(q, dtype=float)
+        return [k for k, R in self.regions.items() if np.all(R.A @ q - R.b <= tol)]
+
+    def edge_with_dt(self, tail: str, head: str, dt: float) -> Edge:
+        """The edge ``tail -> head`` with visit duration ``dt`` (cached, for per-step overrides).
+
+        Returns the graph's own edge when ``dt`` equals the spec's.
+        """
+        e = self.gcs.edge(tail, head)
+        dt = float(dt)
+        if abs(dt - edge_dt(e, self.spec)) <= 1e-12:
+            return e
+        key = (tail, head, round(dt, 12))
+        hit = self._overrides.get(key)
+        if hit is not None:
+            return hit
+        to_target = tail != head and head == self.target
+        scratch = GraphOfConvexSets("override")
+        scratch.add_vertex(tail, self.gcs.vertex(tail).set)
+        if head != tail:
+            scratch.add_vertex(head, self.gcs.vertex(head).set)
+        kw = motion_edge_kwargs(
+            self.spec, self.regions[tail], dt, to_target=to_target, intersect=e.intersect,
+            surrogate_point=self.surrogate_point if e.surrogate_cost is not None else None,
+            products=e.products,
+        )
+        new = scratch.add_edge(tail, head, **kw)
+        self._overrides[key] = new
+        return new
+
+    def step_edges(self, result: WalkResult) -> tuple[Edge, ...]:
+        """The edge actually used at every step of ``result`` (honouring its overrides)."""
+        edges = list(self.gcs.walk_edges(result.walk))
+        for i, e in result.edge_overrides:
+            edges[i] = e
+        return tuple(edges)
+
+    def step_durations(self, result: WalkResult) -> np.ndarray:
+        """Δt of every step of ``result``."""
+        return np.array([edge_dt(e, self.spec) for e in self.step_edges(result)])
+
+    def duration(self, result: WalkResult) -> float:
+        """Total duration ``Σ Δt_k`` of ``result`` (the reported solution cost, §3.6)."""
+        return float(np.sum(self.step_durations(result))) if result.walk else math.inf
+
+
+_REGISTRY: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def motion_graph_of(gcs: GraphOfConvexSets | MotionGraph) -> MotionGraph:
+    """The :class:`MotionGraph` a graph was built by (raises if it was not built here)."""
+    if isinstance(gcs, MotionGraph):
+        return gcs
+    mg = _REGISTRY.get(gcs)
+    if mg is None:
+        raise GCSModelError(f"{gcs!r} was not built by build_motion_graph")
+    return mg
+
+
+def build_motion_graph(
+    regions: Mapping[str, HPolytope],
+    spec: MotionPlanningSpec,
+    *,
+    target_region: str | None = None,
+    target_point=None,
+    target_name: str = "target",
+    pairs: Sequence[tuple[int, int, float]] | None = None,
+    overlap_threshold: float = 1e-6,
+    prune_target_out_edges: bool = True,
+    surrogate_target: str | np.ndarray | None = "center",
+    products: str | None = None,
+    name: str = "motion",
+) -> MotionGraph:
+    """Build the graph of a motion-planning problem through convex regions.
+
+    One vertex per region with knots ``x = (q, q̇)`` (``(q, q̇, q̈)`` for the jerk order) in
+    ``R × [-v_max, v_max] (× [-a_max, a_max])``.  One edge per ordered overlapping pair (the end
+    knot in both regions, intersection flag) and a self-loop per region; every edge traversal is
+    one visit of the tail region: a constant acceleration (jerk) ``u`` with ``|u| <= u_max``
+    held for ``Δt``, the head knot given by the integrator dynamics.  Edge cost
+    ``Δt + w ||u||²``.
+
+    Parameters
+    ----------
+    regions : mapping of str to HPolytope
+        The collision-free regions, in the order that names the vertices.
+    spec : MotionPlanningSpec
+    target_region : str, optional
+        Add a target vertex entered only from this region, with zero final velocity (and
+        acceleration for the jerk order): the last piece ends at ``q_t`` at rest.
+    target_point : array_like, optional
+        A fixed ``q_t`` (the target vertex is the point; regime B).  Without it the target
+        vertex set is the whole target region (goal-conditioned synthesis, regime A; each query
+        gives ``x_target = q_t``).
+    target_name : str
+        Name of the target vertex.
+    pairs : sequence of (i, j, radius), optional
+        Precomputed :func:`overlap_pairs` (computed when omitted).
+    overlap_threshold : float
+        Chebyshev-radius threshold of the overlap test.
+    prune_target_out_edges : bool
+        Drop the overlap edges leaving the target region (its self-loop stays), as in the
+        synthesis graph of problems.md §3.2.
+    surrogate_target : {"center", "mean"} or array_like or None
+        The ``q_t`` placed in the surrogate ``δ(||q_u - q_t||² + ||q_v - q_t||²)``.  Edge costs
+        act on ``(x_u, u, x_v)`` only, so in the goal-conditioned graph ``q_t`` is replaced by a
+        fixed point of the target region: ``"center"`` (Chebyshev centre) or an explicit point.
+        In a fixed-target graph the target point itself is used.  ``None`` (or
+        ``spec.surrogate_delta=None``): no surrogate.  Any surrogate voids the certificate.
+    products : str, optional
+        S-procedure products override put on every edge.
+    name : str
+        Graph name.
+
+    Returns
+    -------
+    MotionGraph
+    """
+    regions = dict(regions)
+    if not regions:
+        raise GCSModelError("build_motion_graph needs at least one region")
+    names = list(regions)
+    for k, R in regions.items():
+        if not isinstance(R, HPolytope) or R.C.shape[0]:
+            raise GCSModelError(f"region {k!r}: expected a full-dimensional HPolytope")
+        if R.dim != spec.n:
+            raise GCSModelError(f"region {k!r}: dimension {R.dim}, the spec has {spec.n}")
+    if pairs is None:
+        pairs = overlap_pairs(regions, overlap_threshold)
+    named_pairs = tuple((names[i], names[j], float(r)) for i, j, r in pairs)
+    if target_region is not None and target_region not in regions:
+        raise GCSModelError(f"unknown target region {target_region!r}")
+    if target_point is not None and target_region is None:
+        raise GCSModelError("target_point needs target_region")
+    qt = None
+    if target_point is not None:
+        qt = np.asarray(target_point, dtype=float).reshape(-1)
+        viol = float(np.max(regions[target_region].A @ qt - regions[target_region].b))
+        if qt.size != spec.n or viol > 1e-9:
+            raise InfeasibleQueryError(
+                f"target point {np.round(qt, 6).tolist()} is not in region {target_region!r} "
+                f"(violation {viol:.3g})"
+            )
+    sur = None
+    if spec.surrogate_delta is not None and surrogate_target is not None:
+        if qt is not None:
+            sur = qt
+        elif isinstance(surrogate_target, str):
+            if surrogate_target != "center":
+                raise GCSModelError(f"surrogate_target must be 'center', a point or None, "
+                                    f"got {surrogate_target!r}")
+            if target_region is None:
+                raise GCSModelError("surrogate_target='center' needs target_region")
+            sur = regions[target_region].chebyshev_center()[0]
+        else:
+            sur = np.asarray(surrogate_target, dtype=float).reshape(-1)
+            if sur.size != spec.n:
+                raise GCSModelError(f"surrogate_target has {sur.size} entries, expected {spec.n}")
+    gcs = GraphOfConvexSets(name)
+    vbox = [Box(-np.asarray(spec.velocity_limits), np.asarray(spec.velocity_limits))]
+    if spec.order == "jerk":
+        a = np.asarray(spec.acceleration_limits)
+        vbox.append(Box(-a, a))
+    for k in names:
+        gcs.add_vertex(k, CartesianProduct(regions[k], *vbox))
+    if target_region is not None:
+        gcs.add_vertex(target_name, Point(qt) if qt is not None else regions[target_region])
+    dt = spec.dt
+    for k in names:
+        gcs.add_edge(k, k, **motion_edge_kwargs(spec, regions[k], dt, surrogate_point=sur,
+                                                products=products))
+    for a_, b_, _ in named_pairs:
+        for u, v in ((a_, b_), (b_, a_)):
+            if prune_target_out_edges and u == target_region:
+                continue
+            gcs.add_edge(u, v, **motion_edge_kwargs(spec, regions[u], dt, intersect=True,
+                                                    surrogate_point=sur, products=products))
+    if target_region is not None:
+        gcs.add_edge(target_region, target_name,
+                     **motion_edge_kwargs(spec, regions[target_region], dt, to_target=True,
+                                          surrogate_point=sur, products=products))
+    mg = MotionGraph(gcs, spec, regions, named_pairs,
+                     target_name if target_region is not None else None, target_region, qt, sur)
+    _REGISTRY[gcs] = mg
+    return mg
+
+
+# ================================================================================================
+# trajectories, limits check, re-timing
+# ================================================================================================
+
+
+def _piece_states(spec: MotionPlanningSpec, x_u: np.ndarray, u: np.ndarray, tau: np.ndarray):
+    """States (q, q̇, q̈, q⃛) along a piece at local times ``tau`` (arrays of shape (T, n))."""
+    n, m = spec.n, spec.derivatives
+    blocks = [x_u[r * n:(r + 1) * n] for r in range(m)] + [u]
+    out = []
+    for r in range(m + 1):
+        val = np.zeros((tau.size, n))
+        for k, blk in enumerate(blocks[r:]):
+            val += np.outer(tau**k / math.factorial(k), blk)
+        out.append(val)
+    if m == 2:
+        out.append(np.zeros((tau.size, n)))
+    return out  # q, qd, qdd, qddd
+
+
+def sample_trajectory(
+    motion: MotionGraph | GraphOfConvexSets, result: WalkResult, samples_per_step: int = 20
+) -> dict[str, np.ndarray]:
+    """Evaluate the piecewise-polynomial trajectory of a solved walk on a time grid.
+
+    Parameters
+    ----------
+    motion : MotionGraph or GraphOfConvexSets
+    result : WalkResult
+        A solved walk of the motion graph.
+    samples_per_step : int
+        Grid points per piece (end points included).
+
+    Returns
+    -------
+    dict
+        ``t`` (T,), ``q``, ``qd``, ``qdd``, ``qddd`` (T, n) and ``step`` (T,), the piece index of
+        every sample (samples at a knot appear once per piece).
+    """
+    mg = motion_graph_of(motion)
+    if not result.success:
+        raise GCSModelError(f"cannot sample an unsolved walk (status {result.status})")
+    dts = mg.step_durations(result)
+    t0 = 0.0
+    cols: dict[str, list] = {k: [] for k in ("t", "q", "qd", "qdd", "qddd", "step")}
+    for i, dt in enumerate(dts):
+        tau = np.linspace(0.0, dt, max(int(samples_per_step), 2))
+        q, qd, qdd, qddd = _piece_states(mg.spec, result.trajectory[i], result.edge_values[i], tau)
+        for k, v in zip(("t", "q", "qd", "qdd", "qddd", "step"),
+                        (t0 + tau, q, qd, qdd, qddd, np.full(tau.size, i))):
+            cols[k].append(v)
+        t0 += dt
+    return {k: np.concatenate(v) for k, v in cols.items()}
+
+
+@dataclass(frozen=True)
+class LimitsReport:
+    """Outcome of :func:`check_motion_limits` (violations are absolute, ratios are |·|/limit).
+
+    Attributes
+    ----------
+    ok : bool
+        Every checked violation is at most ``tol``.
+    duration : float
+    velocity_ratio, acceleration_ratio, jerk_ratio : float
+        Largest ``|q̇_i| / v_max,i`` (and so on) over the dense grid.
+    velocity_violation, acceleration_violation, jerk_violation : float
+    knot_violation : float
+        Largest violation of a knot's region rows (a knot lies in the regions of both visits
+        it joins).
+    dynamics_violation : float
+        Largest mismatch between a piece's end and the next knot (or the target at rest).
+    control_point_violation : float
+        Largest violation of an inner Bézier control point of its visited region.
+    control_points_checked : bool
+        Whether ``control_point_violation`` enters ``ok`` (``contain_control_points=True``).
+    path_violation : float
+        Largest region violation of the dense path (informational: knot-only containment does
+        not bound it).
+    tol : float
+    """
+
+    ok: bool
+    duration: float
+    velocity_ratio: float
+    acceleration_ratio: float
+    jerk_ratio: float
+    velocity_violation: float
+    acceleration_violation: float
+    jerk_violation: float
+    knot_violation: float
+    dynamics_violation: float
+    control_point_violation: float
+    control_points_checked: bool
+    path_violation: float
+    tol: float
+
+    def to_dict(self) -> dict:
+        """A JSON-ready dictionary."""
+        return {k: (bool(v) if isinstance(v, bool | np.bool_) else float(v))
+                for k, v in self.__dict__.items()}
+
+
+def _viol(R: HPolytope, q: np.ndarray) -> float:
+    return max(float(np.max(R.A @ q - R.b)), 0.0)
+
+
+def check_motion_limits(
+    motion: MotionGraph | GraphOfConvexSets,
+    result: WalkResult,
+    tol: float = 1e-6,
+    samples_per_step: int = 20,
+) -> LimitsReport:
+    """Check velocity, acceleration (jerk) limits and region containment of a solved walk.
+
+    The check is independent of the solver: it re-evaluates the polynomial pieces from the knots
+    and edge values.  Velocity and acceleration limits are checked on a dense grid (for the
+    acceleration order they are exact at the knots because velocity is affine per piece).
+
+    Parameters
+    ----------
+    motion : MotionGraph or GraphOfConvexSets
+    result : WalkResult
+    tol : float
+        Allowed absolute violation.
+    samples_per_step : int
+        Grid points per piece.
+
+    Returns
+    -------
+    LimitsReport
+    """
+    mg = motion_graph_of(motion)
+    spec = mg.spec
+    n = spec.n
+    if not result.success:
+        inf = math.inf
+        return LimitsReport(False, inf, inf, inf, inf, inf, inf, inf, inf, inf, inf,
+                            spec.contain_control_points, inf, tol)
+    edges = mg.step_edges(result)
+    dts = mg.step_durations(result)
+    tr = sample_trajectory(mg, result, samples_per_step)
+    v = np.asarray(spec.velocity_limits)
+    a = np.asarray(spec.acceleration_limits)
+    j = np.asarray(spec.jerk_limits) if spec.jerk_limits is not None else None
+    vr = float(np.max(np.abs(tr["qd"]) / v))
+    ar = float(np.max(np.abs(tr["qdd"]) / a))
+    vv = float(np.max(np.abs(tr["qd"]) - v))
+    av = float(np.max(np.abs(tr["qdd"]) - a))
+    jr = jv = 0.0
+    if j is not None:
+        jr = float(np.max(np.abs(tr["qddd"]) / j))
+        jv = float(np.max(np.abs(tr["qddd"]) - j)) if spec.order == "jerk" else 0.0
+    walk, traj = result.walk, result.trajectory
+    K = len(edges)
+    knot = dyn = cp = path = 0.0
+    for i, e in enumerate(edges):
+        R_tail = mg.regions[e.tail]
+        x_u, u = traj[i], result.edge_values[i]
+        knot = max(knot, _viol(R_tail, x_u[:n]))
+        A_, B_ = _transition(spec, dts[i])
+        end = A_ @ x_u + B_ @ u
+        if i == K - 1 and walk[-1] == mg.target:
+            want = np.concatenate([traj[-1][:n], np.zeros(spec.state_dim - n)])
+            if mg.target_point is not None:
+                dyn = max(dyn, float(np.max(np.abs(traj[-1] - mg.target_point))))
+            if result.x_target is not None:
+                dyn = max(dyn, float(np.max(np.abs(traj[-1] - result.x_target))))
+        else:
+            want = traj[i + 1]
+            knot = max(knot, _viol(mg.regions[e.head], traj[i + 1][:n]))
+        knot = max(knot, _viol(R_tail, want[:n]))
+        dyn = max(dyn, float(np.max(np.abs(end - want))))
+        for M in control_point_matrices(spec, dts[i]):
+            cp = max(cp, _viol(R_tail, M @ x_u))
+        qs = tr["q"][tr["step"] == i]
+        path = max(path, float(np.max(np.max(qs @ R_tail.A.T - R_tail.b, axis=1).clip(0))))
+    checks = [vv, av, jv, knot, dyn] + ([cp] if spec.contain_control_points else [])
+    ok = all(c <= tol for c in checks)
+    return LimitsReport(bool(ok), float(np.sum(dts)), vr, ar, jr, max(vv, 0.0), max(av, 0.0),
+                        max(jv, 0.0), knot, dyn, cp, spec.contain_control_points, path, tol)
+
+
+def retime_blocks(walk: Sequence[str], target: str | None = None) -> list[list[int]]:
+    """Blocks of consecutive steps visiting the same region (a step visits its tail vertex).
+
+    Returns
+    -------
+    list of list of int
+        Step indices (0-based, step ``i`` is the edge ``walk[i] -> walk[i+1]``) per block.
+    """
+    blocks: list[list[int]] = []
+    for i in range(len(walk) - 1):
+        if blocks and walk[blocks[-1][-1]] == walk[i]:
+            blocks[-1].append(i)
+        else:
+            blocks.append([i])
+    return blocks
+
+
+def default_retime_subset_size(num_knots: int) -> int:
+    """p of problems.md §3.5: 2 for walks with at most 11 knots, else 3."""
+    return 2 if num_knots <= 11 else 3
+
+
+def retime_walk(
+    motion: MotionGraph | GraphOfConvexSets,
+    result: WalkResult,
+    *,
+    fine_dt: float | None = None,
+    max_blocks: int | None = None,
+    x_target=None,
+    settings=None,
+    simulated_cores: int = 16,
+    exhaustive: bool = False,
+    accumulate: bool = True,
+) -> WalkResult:
+    """Re-time a solved walk by shortening the first step of some blocks (problems.md §3.5).
+
+    The walk is split into blocks of consecutive visits of the same region.  For every subset
+    ``S`` of at most ``p`` blocks, the first step of each block in ``S`` gets ``fine_dt`` (all
+    other steps the spec's ``dt``) and the fixed walk is re-solved with per-step edge overrides.
+    The feasible schedule of smallest total duration wins (ties: smaller cost); the input is
+    always a candidate, so re-timing never lengthens the trajectory.
+
+    Parameters
+    ----------
+    motion : MotionGraph or GraphOfConvexSets
+        The motion graph (a graph built by :func:`build_motion_graph` is looked up).
+    result : WalkResult
+        A solved walk from the source to the target vertex.
+    fine_dt : float, optional
+        Shortened step (default ``dt / 2``, i.e. 0.125 s for the iiwa).
+    max_blocks : int, optional
+        ``p``; default :func:`default_retime_subset_size` of the number of knots.
+    x_target : array_like, optional
+        Target configuration (default ``result.x_target``, or the last knot of a goal-conditioned
+        walk).
+    settings : SolverSettings, optional
+        Solver tolerances of the re-solves (default: the final-solve settings).
+    simulated_cores : int
+        Cores of the simulated-parallel metric (each subset size is one parallel round).
+    exhaustive : bool
+        Solve every subset (the authors' scheme).  By default the subsets are solved by
+        decreasing size and the search stops at the first size with a feasible schedule: all
+        subsets of one size have the same duration, so the chosen schedule is the same.
+    accumulate : bool
+        Report timings and counters of the input plus the re-solves (default).  ``False``
+        reports the re-solves only (what a search post-process hook must return, since the
+        search adds them to its own counters).
+
+    Returns
+    -------
+    WalkResult
+        The best schedule; ``edge_overrides`` hold the re-timed steps.
+    """
+    from ._conic import FINAL_SETTINGS
+    from .restriction import solve_restriction
+    from .results import SearchStats, Timings
+
+    t0 = time.perf_counter()
+    mg = motion_graph_of(motion)
+    if not result.success or len(result.walk) < 2:
+        return result
+    gcs = mg.gcs
+    walk = tuple(result.walk)
+    dt = mg.spec.dt
+    fine = dt / 2 if fine_dt is None else float(fine_dt)
+    p = default_retime_subset_size(len(walk)) if max_blocks is None else int(max_blocks)
+    xs = result.trajectory[0]
+    xt = x_target if x_target is not None else result.x_target
+    if xt is None and walk[-1] == mg.target and mg.goal_conditioned:
+        xt = result.trajectory[-1]
+    blocks = retime_blocks(walk)
+    base = np.full(len(walk) - 1, dt)
+    best, best_key = result, (mg.duration(result), result.cost)
+    solver_s, build_s, times, n_solves = 0.0, 0.0, [], 0
+    round_times: list[float] = []
+    sizes = range(min(p, len(blocks)), 0, -1)
+    for k in sizes:
+        # every subset of k blocks gives the same duration base - k (dt - fine): solve the
+        # subsets of the largest size first and stop at the first size with a feasible one
+        round_best = None
+        for S in itertools.combinations(range(len(blocks)), k):
+            dts = base.copy()
+            for b in S:
+                dts[blocks[b][0]] = fine
+            edges = [mg.edge_with_dt(walk[i], walk[i + 1], dts[i]) for i in range(len(dts))]
+            r = solve_restriction(gcs, walk, xs, xt, edges=edges,
+                                  settings=settings or FINAL_SETTINGS)
+            n_solves += 1
+            solver_s += r.timings.solver_s
+            build_s += r.timings.build_s
+            times.append(r.timings.solver_s)
+            if r.success and (round_best is None or r.cost < round_best.cost):
+                round_best = r
+        round_times.append(max(times[-math.comb(len(blocks), k):]))
+        if round_best is not None:
+            if mg.duration(round_best) < best_key[0] - 1e-9 or (
+                mg.duration(round_best) <= best_key[0] + 1e-9 and round_best.cost < best_key[1]
+            ):
+                best, best_key = round_best, (mg.duration(round_best), round_best.cost)
+            if not exhaustive:
+                break
+    rounds = sum(math.ceil(math.comb(len(blocks), k) / simulated_cores) * rt
+                 for k, rt in zip(sizes, round_times))
+    t, s = result.timings, result.stats
+    if not accumulate:
+        t, s = Timings(synthesis_s=t.synthesis_s), SearchStats()
+    sim = (t.simulated_parallel_s or 0.0) + rounds
+    timings = Timings(
+        wall_s=t.wall_s + (time.perf_counter() - t0), build_s=t.build_s + build_s,
+        solver_s=t.solver_s + solver_s, simulated_parallel_s=sim, synthesis_s=t.synthesis_s,
+    )
+    stats = SearchStats(
+        num_solves=s.num_solves + n_solves, expansions=s.expansions, backtracks=s.backtracks,
+        failed_solves=s.failed_solves, postprocess_solves=s.postprocess_solves + n_solves,
+    )
+    msg = (result.message + "; " if result.message else "") + (
+        f"re-timed: {len(blocks)} blocks, p={p}, {n_solves} re-solves, duration "
+        f"{mg.duration(result):.3f} -> {best_key[0]:.3f} s"
+    )
+    gap = None
+    if result.lower_bound is not None and result.lower_bound_certified:
+        gap = best.cost - result.lower_bound
+    return best.replace(
+        timings=timings, stats=stats, lower_bound=result.lower_bound,
+        lower_bound_certified=result.lower_bound_certified, gap=gap,
+        x_target=result.x_target if result.x_target is not None else best.x_target, message=msg,
+    )
+
+
+def make_retime_hook(motion: MotionGraph, **kwargs):
+    """A search post-process hook ``hook(gcs, result) -> WalkResult`` running :func:`retime_walk`.
+
+    Parameters
+    ----------
+    motion : MotionGraph
+    **kwargs
+        Passed to :func:`retime_walk`.
+    """
+
+    def hook(gcs: GraphOfConvexSets, result: WalkResult) -> WalkResult | None:
+        if not result.success:
+            return None
+        return retime_walk(motion, result, accumulate=False, **kwargs)
+
+    return hook
