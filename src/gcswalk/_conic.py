@@ -8,6 +8,7 @@ numbers between solves.
 
 from __future__ import annotations
 
+import threading
 import time
 from dataclasses import dataclass, field
 
@@ -281,6 +282,10 @@ class ConicProgram:
         self.cones = cones
         self.constant = constant
         self.tags = tags or {}
+        self._solver = None
+        self._settings: SolverSettings | None = None
+        self._dirty = False
+        self._lock = threading.Lock()
 
     @property
     def num_variables(self) -> int:
@@ -295,24 +300,58 @@ class ConicProgram:
     def solve(self, settings: SolverSettings, *, b=None, A=None, q=None) -> ConicSolution:
         """Solve with Clarabel; never raises on solver failure, read ``status`` instead.
 
-        ``b``, ``A`` and ``q`` replace the stored data for this solve only.
+        ``b``, ``A`` (same sparsity) and ``q`` replace the stored data for this solve only.  The
+        first solve keeps its Clarabel solver; later solves with the same settings update its
+        data in place instead of rebuilding it (when Clarabel allows it and no other thread is
+        using it).  ``solve_time`` is the wall time of Clarabel's ``solve`` call itself
+        (Clarabel's own counter accumulates across updates).
         """
         t0 = time.perf_counter()
-        solver = clarabel.DefaultSolver(
-            self.P,
-            self.q if q is None else q,
-            self.A if A is None else A,
-            self.b if b is None else b,
-            self.cones,
-            settings.to_clarabel(),
-        )
+        b = self.b if b is None else b
+        new_A, new_q = A is not None, q is not None
+        A = self.A if A is None else A
+        q = self.q if q is None else q
+        if self._solver is not None and self._settings is settings and self._lock.acquire(False):
+            solver = self._solver
+            try:
+                if new_A or new_q or self._dirty:
+                    solver.update(b=b, q=q, A=A)
+                    self._dirty = new_A or new_q
+                else:
+                    solver.update(b=b)
+                t1 = time.perf_counter()
+                sol = solver.solve()
+                t2 = time.perf_counter()
+                out = self._solution(sol, t0, t1, t2)
+            finally:
+                self._lock.release()
+            return out
+        solver = clarabel.DefaultSolver(self.P, q, A, b, self.cones, settings.to_clarabel())
+        t1 = time.perf_counter()
         sol = solver.solve()
-        wall = time.perf_counter() - t0
+        t2 = time.perf_counter()
+        if self._solver is None and solver.is_data_update_allowed():
+            self._solver, self._settings = solver, settings
+            self._dirty = A is not self.A or q is not self.q
+        return self._solution(sol, t0, t1, t2)
+
+    def _solution(self, sol, t0: float, t1: float, t2: float) -> ConicSolution:
         status = map_status(sol.status)
         x = np.asarray(sol.x, dtype=float)
         obj = float(sol.obj_val) + self.constant if status in Status.OK else np.nan
-        return ConicSolution(status, x, obj, float(sol.solve_time), wall, int(sol.iterations),
-                             np.asarray(sol.z, dtype=float))
+        return ConicSolution(status, x, obj, t2 - t1, time.perf_counter() - t0,
+                             int(sol.iterations), np.asarray(sol.z, dtype=float))
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["_solver"] = None
+        state["_settings"] = None
+        state["_lock"] = None
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self._lock = threading.Lock()
 
 
 def svec_indices(dim: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

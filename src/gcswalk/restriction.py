@@ -46,7 +46,7 @@ def check_point(gcs: GraphOfConvexSets, vertex: str, x, what: str, tol: float = 
         raise InfeasibleQueryError(
             f"{what} has dimension {x.size}, vertex {vertex!r} has dimension {S.dim}"
         )
-    if not np.all(np.isfinite(x)):
+    if not np.isfinite(x).all():
         raise InfeasibleQueryError(f"{what} contains NaN or inf")
     viol = S.violation(x)
     if viol > tol:
@@ -139,6 +139,8 @@ class WalkProgram:
             b.add_equalities(cols, M, np.zeros(r), tag="J")
             b.add_quadratic(self.is_, np.eye(r))
         self.conic = b.build()
+        self._head_costs = tuple(v.cost for v in verts[1:])
+        self._prepare_cost_eval()
         self._src_rows = slice(*self.conic.tags["src"][0])
         self._tgt_rows = slice(*self.conic.tags["tgt"][0]) if target_point else None
         if terminal_rows:
@@ -182,16 +184,63 @@ class WalkProgram:
 
     def unpack(self, x: np.ndarray) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
         """Split a solution vector into points ``y_0..y_K`` and edge values ``u_1..u_K``."""
-        return tuple(x[i].copy() for i in self.iy), tuple(x[i].copy() for i in self.iu)
+        return tuple(x[i] for i in self.iy), tuple(x[i] for i in self.iu)
 
     def step_costs(self, gcs: GraphOfConvexSets, ys, us) -> tuple[float, ...]:
         """Per-step true cost (edge plus head vertex cost) of the first ``len(us)`` steps."""
-        out = []
-        for i, e in enumerate(self.edges[: len(us)], start=1):
-            z = np.concatenate([ys[i - 1], us[i - 1], ys[i]])
-            head = gcs.vertex(self.walk[i])
-            out.append(e.cost_value(z) + float(sum(t(ys[i]) for t in head.cost)))
-        return tuple(out)
+        n = len(us)
+        raw = np.zeros(self.conic.num_variables)
+        for i in range(n + 1):
+            raw[self.iy[i]] = ys[i]
+        for i in range(n):
+            raw[self.iu[i]] = us[i]
+        return tuple(self._cost_eval(raw)[:n].tolist())
+
+    def _prepare_cost_eval(self) -> None:
+        """Stack every step's quadratic terms block-diagonally for vectorized evaluation."""
+        blocks, idx, qs, consts, starts, norms = [], [], [], [], [], []
+        start = 0
+        for i, e in enumerate(self.edges, start=1):
+            cols = np.concatenate([self.iy[i - 1], self.iu[i - 1], self.iy[i]])
+            m = cols.size
+            Q, q, c = np.zeros((m, m)), np.zeros(m), 0.0
+            off = m - self.iy[i].size
+            for t in e.cost:
+                if isinstance(t, QuadraticCost):
+                    Q += t.Q
+                    q += t.q
+                    c += t.c
+                else:
+                    norms.append((i - 1, cols, t))
+            for t in self._head_costs[i - 1]:
+                if isinstance(t, QuadraticCost):
+                    Q[off:, off:] += t.Q
+                    q[off:] += t.q
+                    c += t.c
+                else:
+                    norms.append((i - 1, self.iy[i], t))
+            starts.append(start)
+            start += m
+            blocks.append(Q)
+            idx.append(cols)
+            qs.append(q)
+            consts.append(c)
+        Qbd = sp.block_diag(blocks, format="csr")
+        self._ce_Q = Qbd.toarray() if Qbd.shape[0] <= 256 else Qbd
+        self._ce_idx = np.concatenate(idx)
+        self._ce_q = np.concatenate(qs)
+        self._ce_c = np.array(consts)
+        self._ce_starts = np.array(starts, dtype=np.int64)
+        self._ce_norms = norms
+
+    def _cost_eval(self, x: np.ndarray) -> np.ndarray:
+        """Per-step costs at the raw solution vector ``x``."""
+        xs = x[self._ce_idx]
+        v = xs * (self._ce_Q @ xs) + self._ce_q * xs
+        out = np.add.reduceat(v, self._ce_starts) + self._ce_c
+        for step, cols, t in self._ce_norms:
+            out[step] += t(x[cols])
+        return out
 
 
 def _data_positions(A, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
@@ -237,11 +286,16 @@ def compile_walk(
         Where compiled programs live; by default a per-graph cache.
     """
     walk = tuple(walk)
-    if len(walk) < 2:
-        raise GCSModelError(f"a walk needs at least two vertices, got {list(walk)}")
+    if cache is None:
+        cache = _CACHE.setdefault(gcs, {})
     if edges is None:
+        key = (walk, None, target_point, terminal_rows)
+        prog = cache.get(key)
+        if prog is not None:
+            return prog, True
+        if len(walk) < 2:
+            raise GCSModelError(f"a walk needs at least two vertices, got {list(walk)}")
         edges = gcs.walk_edges(walk)
-        ekey = None
     else:
         edges = tuple(edges)
         if len(edges) != len(walk) - 1:
@@ -252,13 +306,10 @@ def compile_walk(
                     f"step {i}: override edge ({e.tail!r}, {e.head!r}) does not join "
                     f"{walk[i]!r} -> {walk[i + 1]!r}"
                 )
-        ekey = tuple(id(e) for e in edges)
-    if cache is None:
-        cache = _CACHE.setdefault(gcs, {})
-    key = (walk, ekey, target_point, terminal_rows)
-    prog = cache.get(key)
-    if prog is not None and prog.edges == tuple(edges):
-        return prog, True
+        key = (walk, tuple(id(e) for e in edges), target_point, terminal_rows)
+        prog = cache.get(key)
+        if prog is not None and prog.edges == edges:
+            return prog, True
     prog = WalkProgram(gcs, walk, edges, target_point=target_point, terminal_rows=terminal_rows)
     cache[key] = prog
     return prog, False
@@ -340,7 +391,7 @@ def _result_from_solution(gcs, prog, sol, x_target, timings, stats, overrides=()
                           x_target=x_target, edge_overrides=overrides,
                           message=f"restriction along {'-'.join(prog.walk)}: {sol.status}")
     ys, us = prog.unpack(sol.x)
-    costs = prog.step_costs(gcs, ys, us)
+    costs = tuple(prog._cost_eval(sol.x).tolist())
     return WalkResult(
         sol.status, prog.walk, ys, us, costs, float(sum(costs)), timings=timings, stats=stats,
         x_target=x_target, edge_overrides=overrides,

@@ -59,10 +59,45 @@ def _as_vector(name: str, v, size: int | None = None) -> np.ndarray:
     return x
 
 
+def _freeze(obj):
+    if isinstance(obj, np.ndarray):
+        obj.setflags(write=False)
+        return obj
+    if isinstance(obj, tuple):
+        return tuple(_freeze(o) for o in obj)
+    return obj
+
+
+def _cached_rows(fn):
+    attr = "_cache_" + fn.__name__
+
+    def wrapper(self):
+        try:
+            return self.__dict__[attr]
+        except KeyError:
+            value = _freeze(fn(self))
+            self.__dict__[attr] = value
+            return value
+
+    wrapper.__name__ = fn.__name__
+    wrapper.__qualname__ = fn.__qualname__
+    wrapper.__doc__ = fn.__doc__
+    return wrapper
+
+
 class ConvexSet:
-    """Base class: a closed convex set in ``R^dim`` given by linear, equality and ellipsoid rows."""
+    """Base class: a closed convex set in ``R^dim`` given by linear, equality and ellipsoid rows.
+
+    Row methods are computed once per set and returned as read-only arrays.
+    """
 
     dim: int
+
+    def __init_subclass__(cls, **kwargs) -> None:
+        super().__init_subclass__(**kwargs)
+        for name in ("linear_rows", "equality_rows", "ellipsoid_rows"):
+            if name in cls.__dict__:
+                setattr(cls, name, _cached_rows(cls.__dict__[name]))
 
     # --- the row description (subclasses override) -------------------------------------------
     def linear_rows(self) -> tuple[np.ndarray, np.ndarray]:
@@ -92,16 +127,18 @@ class ConvexSet:
         x = np.asarray(x, dtype=float).reshape(-1)
         if x.size != self.dim:
             raise GCSModelError(f"point has dimension {x.size}, set has dimension {self.dim}")
-        worst = 0.0
-        A, b = self.linear_rows()
-        if A.shape[0]:
-            worst = max(worst, float(np.max(A @ x - b)))
-        C, d = self.equality_rows()
-        if C.shape[0]:
-            worst = max(worst, float(np.max(np.abs(C @ x - d))))
+        M, r = self._stacked_rows
+        worst = float((M @ x - r).max()) if r.size else 0.0
         for E, c in self.ellipsoid_rows():
             worst = max(worst, float(np.linalg.norm(E @ (x - c)) - 1.0))
         return max(worst, 0.0)
+
+    @cached_property
+    def _stacked_rows(self) -> tuple[np.ndarray, np.ndarray]:
+        """Inequalities and both signs of the equalities as one system ``M x <= r``."""
+        A, b = self.linear_rows()
+        C, d = self.equality_rows()
+        return np.vstack([A, C, -C]), np.concatenate([b, d, -d])
 
     @cached_property
     def _chebyshev(self) -> tuple[np.ndarray | None, float]:
@@ -198,7 +235,7 @@ class Point(ConvexSet):
         return True
 
     def equality_rows(self):
-        return np.eye(self.dim), self.p.copy()
+        return np.eye(self.dim), self.p
 
     def chebyshev_center(self):
         return self.p.copy(), 0.0
@@ -317,10 +354,10 @@ class HPolytope(ConvexSet):
         return cls(eq[:, :-1], -eq[:, -1]).remove_redundant_rows()
 
     def linear_rows(self):
-        return self.A.copy(), self.b.copy()
+        return self.A, self.b
 
     def equality_rows(self):
-        return self.C.copy(), self.d.copy()
+        return self.C, self.d
 
     def remove_redundant_rows(self) -> HPolytope:
         A, b = _nonredundant_rows(self.A, self.b, self.C, self.d)
@@ -359,7 +396,7 @@ class Ellipsoid(ConvexSet):
         return cls(np.eye(center.size) / radius, center)
 
     def ellipsoid_rows(self):
-        return ((self.A.copy(), self.c.copy()),)
+        return ((self.A, self.c),)
 
     def chebyshev_center(self):
         return self.c.copy(), float(1.0 / np.linalg.svd(self.A, compute_uv=False).max())
