@@ -1,0 +1,291 @@
+"""Moments of the uniform distribution on a convex set, and a vectorized hit-and-run sampler.
+
+Used by the cost-to-go synthesis (method.md section 4): the push-up objective needs the mean ``m``
+and the second-moment matrix ``S = E[x x^T]`` of the uniform distribution on a vertex set.
+
+* point ``p``: ``m = p``, ``S = p p^T``;
+* box: centre, covariance ``diag(w^2 / 12)`` (fixed coordinates have ``w = 0``);
+* ellipsoid ``{||A (x - c)|| <= 1}``: ``m = c``, covariance ``(A^T A)^{-1} / (n + 2)``;
+* polytope: exact by simplex decomposition of its vertex enumeration when the dimension of its
+  affine hull is at most 3 (and the decomposition has at most ``10^4`` simplices), else
+  seeded hit-and-run sampling;
+* Cartesian product: block-wise with independent factors;
+* lower-dimensional sets: uniform on the relative interior of the affine hull.
+
+Results are cached per set content (``ConvexSet.digest``), method, sample count and seed.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+
+import numpy as np
+
+from .errors import GCSModelError
+from .sets import Box, CartesianProduct, ConvexSet, Ellipsoid, HPolytope, Intersection
+
+__all__ = ["affine_hull", "hit_and_run", "uniform_moments"]
+
+_MAX_SIMPLICES = 10_000
+_CACHE: OrderedDict = OrderedDict()
+_CACHE_SIZE = 512
+
+
+def affine_hull(C: np.ndarray, d: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray] | None:
+    """Return ``(x0, N)`` with ``{x : C x = d} = {x0 + N y}``, ``N`` orthonormal; None if empty.
+
+    ``x0`` is the minimum-norm solution, so ``N^T x0 = 0``.
+    """
+    if C.shape[0] == 0:
+        return np.zeros(n), np.eye(n)
+    x0, *_ = np.linalg.lstsq(C, d, rcond=None)
+    if np.max(np.abs(C @ x0 - d)) > 1e-8 * (1.0 + np.max(np.abs(d))):
+        return None
+    _, s, vt = np.linalg.svd(C)
+    rank = int(np.sum(s > 1e-10 * max(1.0, s.max() if s.size else 1.0)))
+    return x0, vt[rank:].T.copy()
+
+
+def hit_and_run(
+    A: np.ndarray,
+    b: np.ndarray,
+    ellipsoids: list[tuple[np.ndarray, np.ndarray]],
+    start: np.ndarray,
+    n: int,
+    *,
+    seed: int = 0,
+    burn_in: int = 200,
+    thin: int = 20,
+    chains: int = 100,
+) -> np.ndarray:
+    """Approximately uniform samples of ``{y : A y <= b, ||E_k y + f_k|| <= 1}`` by hit-and-run.
+
+    ``chains`` independent chains start at ``start`` (a relative-interior point) and advance in
+    lock-step (vectorized); each chain discards ``burn_in`` steps and keeps every ``thin``-th
+    point afterwards.  Deterministic for a given seed.
+
+    Parameters
+    ----------
+    A, b : numpy.ndarray
+        Linear rows in the sampling coordinates.
+    ellipsoids : list of (E, f)
+        Rows ``||E y + f|| <= 1``.
+    start : numpy.ndarray
+        Feasible starting point, shape ``(k,)``.
+    n : int
+        Number of samples.
+    seed, burn_in, thin, chains : int
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(n, k)``.
+    """
+    k = start.size
+    if k == 0 or n == 0:
+        return np.tile(start, (n, 1))
+    rng = np.random.default_rng(seed)
+    chains = max(1, min(chains, n))
+    per_chain = -(-n // chains)
+    X = np.tile(start, (chains, 1))
+    out = np.empty((chains, per_chain, k))
+    total = burn_in + per_chain * thin
+    kept = 0
+    for step in range(1, total + 1):
+        d = rng.normal(size=(chains, k))
+        d /= np.linalg.norm(d, axis=1, keepdims=True)
+        t_lo = np.full(chains, -np.inf)
+        t_hi = np.full(chains, np.inf)
+        if A.shape[0]:
+            rate = d @ A.T  # (chains, rows)
+            slack = b[None, :] - X @ A.T
+            with np.errstate(divide="ignore", invalid="ignore"):
+                ratio = slack / rate
+            t_hi = np.minimum(t_hi, np.where(rate > 1e-14, ratio, np.inf).min(axis=1))
+            t_lo = np.maximum(t_lo, np.where(rate < -1e-14, ratio, -np.inf).max(axis=1))
+        for E, f in ellipsoids:
+            p = X @ E.T + f
+            q = d @ E.T
+            qa = np.sum(q * q, axis=1)
+            qb = 2.0 * np.sum(p * q, axis=1)
+            qc = np.sum(p * p, axis=1) - 1.0
+            disc = np.sqrt(np.maximum(qb * qb - 4.0 * qa * qc, 0.0))
+            safe = np.maximum(qa, 1e-300)
+            ok = qa > 1e-16
+            t_lo = np.where(ok, np.maximum(t_lo, (-qb - disc) / (2 * safe)), t_lo)
+            t_hi = np.where(ok, np.minimum(t_hi, (-qb + disc) / (2 * safe)), t_hi)
+        if not (np.all(np.isfinite(t_lo)) and np.all(np.isfinite(t_hi))):
+            raise GCSModelError("cannot sample an unbounded set")
+        move = t_hi > t_lo
+        t = t_lo + (t_hi - t_lo) * rng.random(chains)
+        X = X + np.where(move, t, 0.0)[:, None] * d
+        if step > burn_in and (step - burn_in) % thin == 0:
+            out[:, kept] = X
+            kept += 1
+    return out.transpose(1, 0, 2).reshape(-1, k)[:n]
+
+
+def _combine(x0: np.ndarray, N: np.ndarray, my: np.ndarray, Sy: np.ndarray):
+    """Moments of ``x = x0 + N y`` from those of ``y``."""
+    m = x0 + N @ my
+    cross = np.outer(x0, N @ my)
+    S = np.outer(x0, x0) + cross + cross.T + N @ Sy @ N.T
+    return m, 0.5 * (S + S.T)
+
+
+def _simplex_moments(P: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """Exact uniform moments of the convex hull of the points ``P`` (rows) in ``R^k``, k <= 3."""
+    from scipy.spatial import ConvexHull, Delaunay, QhullError
+
+    k = P.shape[1]
+    if k == 1:
+        lo, hi = float(P.min()), float(P.max())
+        m = np.array([0.5 * (lo + hi)])
+        return m, np.array([[m[0] ** 2 + (hi - lo) ** 2 / 12.0]])
+    try:
+        hull = ConvexHull(P)
+        tri = Delaunay(P[hull.vertices])
+    except QhullError:
+        return None
+    if tri.simplices.shape[0] > _MAX_SIMPLICES:
+        return None
+    V = tri.points[tri.simplices]  # (ns, k+1, k)
+    edges = V[:, 1:, :] - V[:, :1, :]
+    vol = np.abs(np.linalg.det(edges))
+    total = vol.sum()
+    if total <= 0:
+        return None
+    sv = V.sum(axis=1)  # (ns, k)
+    mean_s = sv / (k + 1)
+    second_s = (np.einsum("sij,sik->sjk", V, V) + np.einsum("sj,sk->sjk", sv, sv)) / (
+        (k + 1) * (k + 2)
+    )
+    w = vol / total
+    return w @ mean_s, np.einsum("s,sjk->jk", w, second_s)
+
+
+def _polytope_vertices(Ay: np.ndarray, by: np.ndarray, center: np.ndarray) -> np.ndarray | None:
+    from scipy.spatial import HalfspaceIntersection, QhullError
+
+    try:
+        hs = HalfspaceIntersection(np.hstack([Ay, -by[:, None]]), center)
+    except (QhullError, ValueError):
+        return None
+    pts = hs.intersections
+    if not np.all(np.isfinite(pts)):
+        return None
+    return pts
+
+
+def _sampled(S: ConvexSet, num_samples: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    A, b = S.linear_rows()
+    C, d = S.equality_rows()
+    hull = affine_hull(C, d, S.dim)
+    if hull is None:
+        raise GCSModelError(f"{type(S).__name__} is empty")
+    x0, N = hull
+    center, _ = S.chebyshev_center()
+    yc = N.T @ (center - x0)
+    ells = [(E @ N, E @ (x0 - c)) for E, c in S.ellipsoid_rows()]
+    Y = hit_and_run(A @ N, b - A @ x0, ells, yc, num_samples, seed=seed)
+    my = Y.mean(axis=0)
+    Sy = Y.T @ Y / Y.shape[0]
+    return _combine(x0, N, my, Sy)
+
+
+def _polytope(S: ConvexSet, method: str, num_samples: int, seed: int):
+    A, b = S.linear_rows()
+    C, d = S.equality_rows()
+    hull = affine_hull(C, d, S.dim)
+    if hull is None:
+        raise GCSModelError(f"{type(S).__name__} is empty")
+    x0, N = hull
+    k = N.shape[1]
+    if k == 0:
+        return x0.copy(), np.outer(x0, x0)
+    if method == "uniform_exact" and k <= 3:
+        Ay, by = A @ N, b - A @ x0
+        keep = np.linalg.norm(Ay, axis=1) > 1e-12
+        Ay, by = Ay[keep], by[keep]
+        center, r = S.chebyshev_center()
+        yc = N.T @ (center - x0)
+        if r > 1e-9:
+            if k == 1:
+                a = Ay[:, 0]
+                lo = np.max(by[a < 0] / a[a < 0])
+                hi = np.min(by[a > 0] / a[a > 0])
+                pts = np.array([[lo], [hi]])
+            else:
+                pts = _polytope_vertices(Ay, by, yc)
+            if pts is not None:
+                res = _simplex_moments(pts)
+                if res is not None:
+                    return _combine(x0, N, *res)
+        else:  # no interior in the hull: all mass at the centre is the best exact answer
+            return center, np.outer(center, center)
+    return _sampled(S, num_samples, seed)
+
+
+def _compute(S: ConvexSet, method: str, num_samples: int, seed: int):
+    if S.is_point:
+        p, _ = S.chebyshev_center()
+        return p, np.outer(p, p)
+    if isinstance(S, Box):
+        m = 0.5 * (S.lo + S.hi)
+        return m, np.outer(m, m) + np.diag((S.hi - S.lo) ** 2 / 12.0)
+    if isinstance(S, Ellipsoid):
+        cov = np.linalg.inv(S.A.T @ S.A) / (S.dim + 2)
+        return S.c.copy(), np.outer(S.c, S.c) + cov
+    if isinstance(S, CartesianProduct):
+        parts = [uniform_moments(f, method=method, num_samples=num_samples, seed=seed + i)
+                 for i, f in enumerate(S.factors)]
+        m = np.concatenate([p[0] for p in parts])
+        Sm = np.outer(m, m)
+        for (_, Sf), lo, hi in zip(parts, S.offsets[:-1], S.offsets[1:]):
+            Sm[lo:hi, lo:hi] = Sf
+        return m, Sm
+    if isinstance(S, Intersection) and S.polytope is None and len(S.ellipsoids) == 1:
+        return _compute(S.ellipsoids[0], method, num_samples, seed)
+    if isinstance(S, Intersection) and not S.ellipsoids:
+        return _compute(S.polytope, method, num_samples, seed)
+    if method == "uniform_exact" and not S.ellipsoid_rows():
+        return _polytope(S, method, num_samples, seed)
+    if isinstance(S, HPolytope) or not S.ellipsoid_rows():
+        return _polytope(S, "sampling", num_samples, seed)
+    return _sampled(S, num_samples, seed)
+
+
+def uniform_moments(
+    S: ConvexSet, *, method: str = "uniform_exact", num_samples: int = 20_000, seed: int = 0
+) -> tuple[np.ndarray, np.ndarray]:
+    """Mean and second-moment matrix of the uniform distribution on ``S``.
+
+    Parameters
+    ----------
+    S : ConvexSet
+        A nonempty bounded set.
+    method : {"uniform_exact", "sampling"}
+        ``"uniform_exact"`` uses the closed forms and the simplex decomposition where available
+        and falls back to sampling; ``"sampling"`` samples every set except points, boxes,
+        ellipsoids and products of them (whose moments are closed-form anyway).
+    num_samples : int
+        Hit-and-run samples (burn-in 200, thinning 20) when sampling.
+    seed : int
+        Sampler seed.
+
+    Returns
+    -------
+    mean : numpy.ndarray, shape (n,)
+    second_moment : numpy.ndarray, shape (n, n)
+        ``E[x x^T]``.
+    """
+    key = (S.digest(), method, int(num_samples), int(seed))
+    hit = _CACHE.get(key)
+    if hit is None:
+        hit = _compute(S, method, num_samples, seed)
+        _CACHE[key] = hit
+        if len(_CACHE) > _CACHE_SIZE:
+            _CACHE.popitem(last=False)
+    else:
+        _CACHE.move_to_end(key)
+    return hit[0].copy(), hit[1].copy()
