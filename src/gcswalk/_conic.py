@@ -216,17 +216,15 @@ class ConicBuilder:
         n = self.n
         Pr, Pc, Pv = [], [], []
         for rows, cols, M in self._P:
-            rr, cc = np.meshgrid(rows, cols, indexing="ij")
-            Pr.append(rr.ravel())
-            Pc.append(cc.ravel())
+            Pr.append(np.repeat(rows, len(cols)))
+            Pc.append(np.tile(cols, len(rows)))
             Pv.append(M.ravel())
         if Pr:
-            P = sp.coo_matrix(
-                (np.concatenate(Pv), (np.concatenate(Pr), np.concatenate(Pc))), shape=(n, n)
-            ).tocsc()
-            P = sp.triu(P, format="csc")
+            r, c, v = np.concatenate(Pr), np.concatenate(Pc), np.concatenate(Pv)
+            upper = r <= c
+            P = _csc(r[upper], c[upper], v[upper], (n, n))
         else:
-            P = sp.csc_matrix((n, n))
+            P = _csc(np.zeros(0, int), np.zeros(0, int), np.zeros(0), (n, n))
         q = np.zeros(n)
         for cols, v in self._q:
             np.add.at(q, cols, v)
@@ -255,16 +253,36 @@ class ConicBuilder:
             elif count and group == "nonneg":
                 cones.append(clarabel.NonnegativeConeT(count))
         # ZeroCone must precede the nonneg cone: insert order above guarantees it
-        A = sp.coo_matrix(
-            (
-                np.concatenate(Av) if Av else np.zeros(0),
-                (np.concatenate(Ar) if Ar else np.zeros(0, int),
-                 np.concatenate(Ac) if Ac else np.zeros(0, int)),
-            ),
-            shape=(row, n),
-        ).tocsc()
+        A = _csc(
+            np.concatenate(Ar) if Ar else np.zeros(0, int),
+            np.concatenate(Ac) if Ac else np.zeros(0, int),
+            np.concatenate(Av) if Av else np.zeros(0),
+            (row, n),
+        )
         b = np.concatenate(bs) if bs else np.zeros(0)
         return ConicProgram(P, q, A, b, cones, self.constant, tags)
+
+
+def _csc(rows: np.ndarray, cols: np.ndarray, vals: np.ndarray, shape) -> sp.csc_matrix:
+    """CSC matrix from triplets, duplicates summed, indices sorted (no scipy COO detour)."""
+    m, n = shape
+    rows = np.asarray(rows, dtype=np.int64)
+    cols = np.asarray(cols, dtype=np.int64)
+    if rows.size:
+        key = cols * max(m, 1) + rows
+        order = np.argsort(key, kind="stable")
+        key, vals = key[order], np.asarray(vals, dtype=float)[order]
+        first = np.ones(key.size, dtype=bool)
+        first[1:] = key[1:] != key[:-1]
+        starts = np.flatnonzero(first)
+        data = np.add.reduceat(vals, starts)
+        key = key[starts]
+        r, c = key % max(m, 1), key // max(m, 1)
+    else:
+        data, r, c = np.zeros(0), rows, cols
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(np.bincount(c, minlength=n), out=indptr[1:])
+    return sp.csc_matrix((data, r, indptr), shape=shape)
 
 
 class ConicProgram:

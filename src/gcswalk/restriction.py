@@ -225,8 +225,14 @@ class WalkProgram:
             idx.append(cols)
             qs.append(q)
             consts.append(c)
-        Qbd = sp.block_diag(blocks, format="csr")
-        self._ce_Q = Qbd.toarray() if Qbd.shape[0] <= 256 else Qbd
+        size = start
+        if size <= 256:
+            Qbd = np.zeros((size, size))
+            for s0, Q in zip(starts, blocks):
+                Qbd[s0 : s0 + Q.shape[0], s0 : s0 + Q.shape[0]] = Q
+        else:
+            Qbd = sp.block_diag(blocks, format="csr")
+        self._ce_Q = Qbd
         self._ce_idx = np.concatenate(idx)
         self._ce_q = np.concatenate(qs)
         self._ce_c = np.array(consts)
