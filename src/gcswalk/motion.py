@@ -576,7 +576,7 @@ def build_motion_graph(
         act on ``(x_u, u, x_v)`` only, so in the goal-conditioned graph ``q_t`` is replaced by a
         fixed point of the target region: ``"center"`` (Chebyshev centre) or an explicit point.
         In a fixed-target graph the target point itself is used.  ``None`` (or
-        ``spec.surrogate_delta=None``): no surrogate.  Any surrogate voids the certificate.
+        ``spec.surrogate_delta=None``, or no target region with ``"center"``): no surrogate.  Any surrogate voids the certificate.
     products : str, optional
         S-procedure products override put on every edge.
     name : str
@@ -619,9 +619,8 @@ def build_motion_graph(
             if surrogate_target != "center":
                 raise GCSModelError(f"surrogate_target must be 'center', a point or None, "
                                     f"got {surrogate_target!r}")
-            if target_region is None:
-                raise GCSModelError("surrogate_target='center' needs target_region")
-            sur = regions[target_region].chebyshev_center()[0]
+            if target_region is not None:  # no target, no surrogate
+                sur = regions[target_region].chebyshev_center()[0]
         else:
             sur = np.asarray(surrogate_target, dtype=float).reshape(-1)
             if sur.size != spec.n:

@@ -1,0 +1,405 @@
+"""A planar motion-planning demo: a point robot with acceleration limits in a maze of boxes.
+
+The same builder as the iiwa problem (:mod:`gcswalk.motion`) on seven overlapping axis-aligned
+boxes in the plane: a snake-shaped corridor from the bottom-left to the top, plus a narrow
+vertical shortcut.  Knots ``(q, q̇)`` per visit, a constant acceleration held for
+``Δt = 0.25 s``, minimum-time cost ``Δt + 1e-4 ||a||²``, zero velocity at both ends, re-timing
+with 0.125 s steps.  The plot mimics Fig. 6 of the paper: the path is red where the
+acceleration limit is violated, green where the acceleration is within 5 % of its limit, yellow
+where the velocity is within 5 % of its limit and blue otherwise, next to a velocity /
+acceleration profile.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import numpy as np
+
+from ..motion import (
+    MotionGraph,
+    MotionPlanningSpec,
+    build_motion_graph,
+    check_motion_limits,
+    make_retime_hook,
+    sample_trajectory,
+)
+from ..results import WalkResult
+from ..sets import HPolytope
+
+__all__ = [
+    "ACCELERATION_LIMITS",
+    "BOXES",
+    "Q_SOURCE",
+    "Q_TARGET",
+    "SOURCE",
+    "TARGET",
+    "TARGET_REGION",
+    "VELOCITY_LIMITS",
+    "limit_colors",
+    "maze_graph",
+    "maze_regions",
+    "maze_spec",
+    "plot_maze_result",
+    "random_query",
+    "run_demo",
+    "run_trial",
+    "search_options",
+    "synthesize",
+]
+
+#: The maze: name -> (lo, hi) of an axis-aligned box (metres).
+BOXES: dict[str, tuple[tuple[float, float], tuple[float, float]]] = {
+    "A": ((0.0, 0.0), (1.0, 4.0)),   # start corridor, going up
+    "B": ((0.0, 3.0), (4.0, 4.0)),   # to the right
+    "C": ((3.0, 0.0), (4.0, 4.0)),   # down
+    "D": ((3.0, 0.0), (6.0, 1.0)),   # to the right
+    "E": ((5.0, 0.0), (6.0, 6.0)),   # up
+    "F": ((1.0, 5.0), (6.0, 6.0)),   # to the left: the goal corridor
+    "S": ((1.8, 3.5), (2.2, 5.5)),   # narrow shortcut from B up to F
+}
+#: Element-wise limits of the point robot.
+VELOCITY_LIMITS = np.array([2.0, 2.0])
+ACCELERATION_LIMITS = np.array([3.0, 3.0])
+#: Default query: bottom of A to the left end of F, at rest.
+Q_SOURCE = np.array([0.5, 0.5])
+Q_TARGET = np.array([1.5, 5.5])
+SOURCE = "A"
+TARGET_REGION = "F"
+TARGET = "target"
+for _a in (VELOCITY_LIMITS, ACCELERATION_LIMITS, Q_SOURCE, Q_TARGET):
+    _a.setflags(write=False)
+
+
+def maze_regions() -> dict[str, HPolytope]:
+    """The boxes of :data:`BOXES` as H-polytopes, in order."""
+    return {k: HPolytope.from_box(lo, hi) for k, (lo, hi) in BOXES.items()}
+
+
+def maze_spec(**overrides: Any) -> MotionPlanningSpec:
+    """The point robot's :class:`~gcswalk.motion.MotionPlanningSpec` (``Δt = 0.25 s``).
+
+    ``overrides`` replace single fields (``contain_control_points=True``, ``order="jerk"``,
+    ``surrogate_delta=None``, ...).  The jerk limits are ``a_max² / v_max``.
+    """
+    kw: dict[str, Any] = {
+        "velocity_limits": VELOCITY_LIMITS, "acceleration_limits": ACCELERATION_LIMITS,
+        "jerk_limits": ACCELERATION_LIMITS**2 / VELOCITY_LIMITS, "dt": 0.25,
+        "order": "acceleration", "contain_control_points": False, "control_weight": 1e-4,
+        "surrogate_delta": 0.01,
+    }
+    kw.update(overrides)
+    return MotionPlanningSpec(**kw)
+
+
+def maze_graph(
+    target_point=Q_TARGET, *, spec: MotionPlanningSpec | None = None, **spec_overrides: Any
+) -> MotionGraph:
+    """Build the maze motion graph.
+
+    Parameters
+    ----------
+    target_point : array_like or None
+        Fixed target in region ``F`` (regime B, the default :data:`Q_TARGET`); ``None`` makes
+        the target vertex the whole region ``F`` (goal-conditioned).
+    spec : MotionPlanningSpec, optional
+        Default :func:`maze_spec` with ``spec_overrides``.
+
+    Returns
+    -------
+    MotionGraph
+        7 region vertices and a target (8 vertices); 7 self-loops, the 2 × 7 overlap edges
+        minus the two leaving ``F``, and ``F -> target`` (20 edges).
+    """
+    if spec is None:
+        spec = maze_spec(**spec_overrides)
+    elif spec_overrides:
+        spec = spec.replace(**spec_overrides)
+    return build_motion_graph(maze_regions(), spec, target_region=TARGET_REGION,
+                              target_point=target_point, target_name=TARGET, name="maze")
+
+
+def random_query(seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """A random start in ``A`` and target in ``F`` (uniform, 0.1 away from the walls)."""
+    rng = np.random.default_rng(seed)
+    (alo, ahi), (flo, fhi) = BOXES[SOURCE], BOXES[TARGET_REGION]
+    qs = rng.uniform(np.add(alo, 0.1), np.subtract(ahi, 0.1))
+    qt = rng.uniform(np.add(flo, 0.1), np.subtract(fhi, 0.1))
+    return qs, qt
+
+
+def synthesis_options(**overrides: Any):
+    """Synthesis settings: PSD quadratic potentials, all S-procedure products (small sets)."""
+    from ..costtogo import SynthesisOptions
+
+    kw: dict[str, Any] = {"products": "all", "potential_type": "psd"}
+    kw.update(overrides)
+    return SynthesisOptions(**kw)
+
+
+def synthesize(motion: MotionGraph, **overrides: Any):
+    """Synthesize the cost-to-go of a maze graph (push-up: uniform over every region vertex)."""
+    from ..costtogo import PushUp, synthesize_cost_to_go
+
+    return synthesize_cost_to_go(
+        motion.gcs, motion.target, push_up=tuple(PushUp.uniform(k) for k in motion.regions),
+        options=synthesis_options(**overrides),
+    )
+
+
+def search_options(motion: MotionGraph, *, retime: bool = True, **overrides: Any):
+    """Greedy search, lookahead 2, re-timing hook (``retime=False`` to skip it)."""
+    from ..search import SearchOptions
+
+    kw: dict[str, Any] = {"driver": "greedy", "lookahead": 2}
+    if retime:
+        kw["postprocess_hook"] = make_retime_hook(motion)
+    kw.update(overrides)
+    return SearchOptions(**kw)
+
+
+def _num(x) -> float | None:
+    return None if x is None or not math.isfinite(float(x)) else float(x)
+
+
+def run_trial(
+    motion: MotionGraph, ctg, options, q_source=Q_SOURCE, q_target=None,
+    *, return_result: bool = False,
+) -> dict[str, Any]:
+    """Answer one maze query and check it.
+
+    Parameters
+    ----------
+    motion : MotionGraph
+    ctg : CostToGo or None
+    options : SearchOptions
+    q_source : array_like
+        Start in region ``A`` (at rest).
+    q_target : array_like, optional
+        Target in ``F`` (goal-conditioned graphs); fixed-target graphs use their point.
+    return_result : bool
+        Also return the :class:`WalkResult` under ``"result"``.
+
+    Returns
+    -------
+    dict
+        ``status, success, cost, duration, lower_bound, lower_bound_certified, wall_s,
+        solver_s, simulated_parallel_s, num_solves, verified, limits_ok, limits, walk``.
+    """
+    from ..search import shortest_walk
+    from ..verify import verify_walk
+
+    xs = motion.source_state(q_source)
+    xt = None if q_target is None else np.asarray(q_target, dtype=float)
+    res = shortest_walk(motion.gcs, SOURCE, xs, motion.target, xt, cost_to_go=ctg,
+                        options=options)
+    verified = limits_ok = False
+    limits = None
+    if res.success:
+        verified = bool(verify_walk(motion.gcs, res, tol=1e-6, x_source=xs).ok)
+        rep = check_motion_limits(motion, res)
+        limits_ok, limits = bool(rep.ok), rep.to_dict()
+    t = res.timings
+    out: dict[str, Any] = {
+        "status": res.status,
+        "success": bool(res.success and verified and limits_ok),
+        "cost": _num(res.cost),
+        "duration": _num(motion.duration(res)) if res.success else None,
+        "lower_bound": _num(res.lower_bound),
+        "lower_bound_certified": bool(res.lower_bound_certified),
+        "wall_s": float(t.wall_s),
+        "solver_s": float(t.solver_s),
+        "simulated_parallel_s": _num(t.simulated_parallel_s),
+        "num_solves": int(res.num_solves),
+        "verified": verified,
+        "limits_ok": limits_ok,
+        "limits": limits,
+        "walk": list(res.walk),
+    }
+    if return_result:
+        out["result"] = res
+    return out
+
+
+# ------------------------------------------------------------------------------------ plotting
+#: Fig. 6 colour code.
+LIMIT_COLORS = {"violated": "tab:red", "acceleration": "tab:green", "velocity": "gold",
+                "free": "tab:blue"}
+
+
+def limit_colors(spec: MotionPlanningSpec, qd: np.ndarray, qdd: np.ndarray,
+                 margin: float = 0.05, tol: float = 1e-6) -> list[str]:
+    """Fig. 6 colour of every sample: acceleration violated, near its limit, velocity near, free.
+
+    Parameters
+    ----------
+    spec : MotionPlanningSpec
+    qd, qdd : numpy.ndarray, shape (T, n)
+        Velocity and acceleration samples.
+    margin : float
+        "Within 5 % of the limit" means a ratio of at least ``1 - margin``.
+    tol : float
+        Violation tolerance.
+
+    Returns
+    -------
+    list of str
+        One of :data:`LIMIT_COLORS`' keys per sample.
+    """
+    v = np.asarray(spec.velocity_limits)
+    a = np.asarray(spec.acceleration_limits)
+    ar = np.max(np.abs(qdd) / a, axis=1)
+    vr = np.max(np.abs(qd) / v, axis=1)
+    out = []
+    for x, y in zip(ar, vr):
+        if x > 1 + tol:
+            out.append("violated")
+        elif x >= 1 - margin:
+            out.append("acceleration")
+        elif y >= 1 - margin:
+            out.append("velocity")
+        else:
+            out.append("free")
+    return out
+
+
+def plot_maze_result(motion: MotionGraph, result: WalkResult, path, *, title: str = "") -> None:
+    """Write a Fig. 6-style PNG: the maze with the coloured path, and the speed profile.
+
+    Parameters
+    ----------
+    motion : MotionGraph
+    result : WalkResult
+        A solved maze walk.
+    path : str or path-like
+    title : str
+    """
+    from matplotlib.collections import LineCollection
+    from matplotlib.lines import Line2D
+
+    from ..plotting import draw_set_2d, new_figure, save_figure
+
+    tr = sample_trajectory(motion, result, samples_per_step=20)
+    spec = motion.spec
+    labels = limit_colors(spec, tr["qd"], tr["qdd"])
+    fig, (ax, bx) = new_figure(1, 2, figsize=(12, 5.2), gridspec_kw={"width_ratios": [1, 1.3]})
+    for k, R in motion.regions.items():
+        draw_set_2d(ax, R, color="0.6", alpha=0.25)
+        lo, hi = R.bounding_box()
+        ax.text(*(0.5 * (lo + hi)), k, ha="center", va="center", fontsize=9, color="0.3")
+    q = tr["q"]
+    segs = np.stack([q[:-1], q[1:]], axis=1)
+    cols = [LIMIT_COLORS[c] for c in labels[:-1]]
+    ax.add_collection(LineCollection(segs, colors=cols, linewidths=2.5))
+    knots = np.array([y[:2] for y in result.trajectory])
+    ax.plot(knots[:, 0], knots[:, 1], "k.", ms=4)
+    ax.plot(*result.trajectory[0][:2], "ko", ms=7)
+    ax.plot(*result.trajectory[-1][:2], "k*", ms=12)
+    ax.set_aspect("equal")
+    ax.autoscale_view()
+    ax.legend(handles=[Line2D([], [], color=c, lw=2.5, label=k) for k, c in
+                       (("acceleration violated", "tab:red"),
+                        ("acceleration within 5 %", "tab:green"),
+                        ("velocity within 5 %", "gold"), ("otherwise", "tab:blue"))],
+              fontsize=7, loc="lower right")
+    ax.set_title(title or f"{' '.join(result.walk[:-1])}  ({motion.duration(result):.3f} s)",
+                 fontsize=8)
+    t = tr["t"]
+    v = np.asarray(spec.velocity_limits)
+    a = np.asarray(spec.acceleration_limits)
+    for j, ls in zip(range(spec.n), ("-", "--")):
+        bx.plot(t, tr["qd"][:, j] / v[j], color="tab:orange", ls=ls, label=f"q̇{j + 1} / v_max")
+        bx.plot(t, tr["qdd"][:, j] / a[j], color="tab:purple", ls=ls, label=f"q̈{j + 1} / a_max")
+    for y in (-1.0, 1.0):
+        bx.axhline(y, color="k", lw=0.8, ls=":")
+    edges = np.concatenate([[0.0], np.cumsum(motion.step_durations(result))])
+    for x in edges:
+        bx.axvline(x, color="0.9", lw=0.6, zorder=0)
+    bx.set_xlabel("t (s)")
+    bx.set_ylabel("fraction of limit")
+    bx.set_ylim(-1.15, 1.15)
+    bx.legend(fontsize=7, ncol=2, loc="lower left")
+    bx.set_title("velocity / acceleration profile", fontsize=9)
+    save_figure(fig, path)
+
+
+# ------------------------------------------------------------------------------------ demo
+def run_demo(
+    seed: int = 0,
+    plot=None,
+    *,
+    random: bool = False,
+    contain_control_points: bool = False,
+    retime: bool = True,
+    certified: bool = False,
+    **search_overrides: Any,
+) -> dict[str, Any]:
+    """Synthesize, search, verify and report one maze query (``gcswalk demo arm-planar``).
+
+    Parameters
+    ----------
+    seed : int
+        Seed of :func:`random_query` when ``random`` is set.
+    plot : str or path-like, optional
+        Write the Fig. 6-style PNG there.
+    random : bool
+        Random start in ``A`` and target in ``F`` instead of :data:`Q_SOURCE`, :data:`Q_TARGET`.
+    contain_control_points : bool
+        Keep the middle Bézier control point of every piece in its region too.
+    retime : bool
+        Apply the 0.25 s -> 0.125 s re-timing.
+    certified : bool
+        Synthesize without the surrogate (a certified lower bound; all products supply shape).
+    **search_overrides
+        Passed to :func:`search_options`.
+
+    Returns
+    -------
+    dict
+        JSON-ready: ``problem, graph {vertices, edges}, status, success, walk, cost,
+        duration, lower_bound, lower_bound_certified, verified, limits_ok, limits,
+        timings {wall_s, solver_s, simulated_parallel_s, synthesis_s}, num_solves`` and
+        ``plot`` when a picture was written.
+    """
+    qs, qt = random_query(seed) if random else (Q_SOURCE, Q_TARGET)
+    overrides: dict[str, Any] = {"contain_control_points": contain_control_points}
+    if certified:
+        overrides["surrogate_delta"] = None
+    mg = maze_graph(qt, **overrides)
+    t0 = time.perf_counter()
+    ctg = synthesize(mg)
+    synthesis_wall = time.perf_counter() - t0
+    opts = search_options(mg, retime=retime, **search_overrides)
+    trial = run_trial(mg, ctg, opts, qs, return_result=True)
+    res: WalkResult = trial.pop("result")
+    out: dict[str, Any] = {
+        "problem": "arm-planar",
+        "query": {"q_s": np.asarray(qs).tolist(), "q_t": np.asarray(qt).tolist()},
+        "graph": {"vertices": len(mg.gcs.vertices), "edges": len(mg.gcs.edges)},
+        "status": trial["status"],
+        "success": trial["success"],
+        "walk": trial["walk"],
+        "num_steps": max(len(trial["walk"]) - 1, 0),
+        "cost": trial["cost"],
+        "duration": trial["duration"],
+        "lower_bound": trial["lower_bound"],
+        "lower_bound_certified": trial["lower_bound_certified"],
+        "verified": trial["verified"],
+        "limits_ok": trial["limits_ok"],
+        "limits": trial["limits"],
+        "timings": {
+            "wall_s": trial["wall_s"],
+            "solver_s": trial["solver_s"],
+            "simulated_parallel_s": trial["simulated_parallel_s"],
+            "synthesis_s": _num(getattr(ctg, "build_time", 0.0) + getattr(ctg, "solve_time", 0.0)),
+            "synthesis_wall_s": synthesis_wall,
+        },
+        "num_solves": trial["num_solves"],
+        "message": res.message,
+    }
+    if plot is not None and res.success:
+        plot_maze_result(mg, res, plot)
+        out["plot"] = str(plot)
+    return out

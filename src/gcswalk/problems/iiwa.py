@@ -1,0 +1,545 @@
+"""V-A of the paper: KUKA iiwa motion planning with acceleration limits (problems.md §3).
+
+Sixteen IRIS regions in the 7-D joint space (shelves, bins and connectors, the packaged file
+``gcswalk/data/iiwa_shelves_bins_regions.yaml``), 19 overlapping pairs, 54 edges.  Each edge
+traversal is one visit of its tail region: a constant acceleration held for ``Δt = 0.25 s``
+(:mod:`gcswalk.motion`), then the walk is re-timed with 0.125 s steps (§3.5).  The cost-to-go is
+goal-conditioned toward the right bin ``RB`` (regime A), PSD quadratic, without S-procedure
+products, with the surrogate ``δ = 0.01`` -- so its lower bound is **not certified**.
+
+Surrogate placement: graph edge costs act on ``(x_u, a, x_v)`` only, so the surrogate's
+``q_t`` is the Chebyshev centre of ``RB`` in the goal-conditioned graph (the exact ``q_t`` in a
+fixed-target graph built with ``target_point``).
+"""
+
+from __future__ import annotations
+
+import functools
+import itertools
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..errors import GCSModelError
+from ..motion import (
+    MotionGraph,
+    MotionPlanningSpec,
+    build_motion_graph,
+    check_motion_limits,
+    load_regions_yaml,
+    make_retime_hook,
+    overlap_pairs,
+    sample_trajectory,
+)
+from ..results import WalkResult
+from ..sets import HPolytope
+
+__all__ = [
+    "ACCELERATION_LIMITS",
+    "EXPECTED_HALFSPACES",
+    "EXPECTED_PAIRS",
+    "EXPECTED_RADII",
+    "JERK_LIMITS",
+    "POSITION_LIMITS",
+    "REGION_NAMES",
+    "SHELVES",
+    "TARGET",
+    "TARGET_REGION",
+    "VELOCITY_LIMITS",
+    "IiwaQuery",
+    "build_iiwa_graph",
+    "iiwa_graph",
+    "iiwa_overlap_pairs",
+    "iiwa_regions",
+    "iiwa_spec",
+    "make_iiwa_queries",
+    "plot_iiwa_result",
+    "push_up",
+    "run_demo",
+    "run_trial",
+    "search_options",
+    "synthesis_options",
+    "synthesize",
+]
+
+#: Region names in file order (problems.md §3.1).
+REGION_NAMES = ("AFB1", "ALBT", "ARB", "BLS2", "FB", "FRS5", "FRSB2", "LB", "LS_B", "LS_M",
+                "LS_T", "RB", "RSCM", "RS_B", "RS_M", "RS_T")
+#: Half-space counts per region (§3.1).
+EXPECTED_HALFSPACES = dict(zip(REGION_NAMES, (252, 210, 314, 136, 82, 580, 134, 107, 99, 94,
+                                              116, 119, 78, 90, 84, 52)))
+#: Chebyshev radii per region (§3.1, three decimals).
+EXPECTED_RADII = dict(zip(REGION_NAMES, (0.587, 0.902, 1.046, 0.126, 0.137, 0.893, 0.114, 0.094,
+                                         0.082, 0.069, 0.076, 0.138, 0.316, 0.085, 0.079, 0.040)))
+#: The 19 overlapping pairs (§3.2).
+EXPECTED_PAIRS = frozenset({
+    ("AFB1", "ARB"), ("AFB1", "FB"), ("AFB1", "FRS5"),
+    ("ALBT", "BLS2"), ("ALBT", "FRS5"), ("ALBT", "LB"), ("ALBT", "LS_M"), ("ALBT", "LS_T"),
+    ("ARB", "FRS5"), ("ARB", "FRSB2"), ("ARB", "RB"), ("ARB", "RSCM"),
+    ("BLS2", "FRS5"), ("BLS2", "LS_B"), ("BLS2", "LS_M"),
+    ("FRS5", "FRSB2"), ("FRS5", "RS_T"),
+    ("FRSB2", "RS_B"),
+    ("RSCM", "RS_M"),
+})
+
+#: iiwa14 joint position limits ± (rad), §3.3.
+POSITION_LIMITS = np.array([2.9671, 2.0944, 2.9671, 2.0944, 2.9671, 2.0944, 3.0543])
+#: iiwa14 velocity limits (rad/s): 85, 85, 100, 75, 130, 135, 135 °/s.
+VELOCITY_LIMITS = np.deg2rad([85.0, 85.0, 100.0, 75.0, 130.0, 135.0, 135.0])
+#: iiwa14 acceleration limits (rad/s²).
+ACCELERATION_LIMITS = np.array([8.57, 8.57, 8.74, 11.36, 12.23, 15.72, 15.72])
+#: Jerk limits of the jerk variant, ``a_max² / v_max`` (rad/s³).
+JERK_LIMITS = ACCELERATION_LIMITS**2 / VELOCITY_LIMITS
+for _a in (POSITION_LIMITS, VELOCITY_LIMITS, ACCELERATION_LIMITS, JERK_LIMITS):
+    _a.setflags(write=False)
+
+#: Start shelves of the generated queries and the target bin (§3.7).
+SHELVES = ("LS_T", "LS_M", "LS_B")
+TARGET_REGION = "RB"
+#: Name of the target vertex.
+TARGET = "target"
+
+
+@functools.lru_cache(maxsize=1)
+def _regions() -> tuple[tuple[str, HPolytope], ...]:
+    return tuple(load_regions_yaml(None).items())
+
+
+def iiwa_regions() -> dict[str, HPolytope]:
+    """The 16 collision-free regions of the packaged file, in file order (cached)."""
+    return dict(_regions())
+
+
+@functools.lru_cache(maxsize=1)
+def iiwa_overlap_pairs() -> tuple[tuple[int, int, float], ...]:
+    """The 19 overlapping pairs ``(i, j, radius)`` (Chebyshev-ball LP, threshold 1e-6; cached)."""
+    return tuple(overlap_pairs(iiwa_regions(), threshold=1e-6))
+
+
+def iiwa_spec(**overrides: Any) -> MotionPlanningSpec:
+    """The iiwa14 :class:`~gcswalk.motion.MotionPlanningSpec` of §3.3-§3.6.
+
+    Acceleration order, ``Δt = 0.25 s``, knot-only containment, control weight 1e-4,
+    surrogate ``δ = 0.01``.  ``overrides`` replace single fields (e.g. ``order="jerk"``,
+    ``contain_control_points=True``, ``dt=0.125`` for the paper's literal variant).
+    """
+    kw: dict[str, Any] = {
+        "velocity_limits": VELOCITY_LIMITS, "acceleration_limits": ACCELERATION_LIMITS,
+        "jerk_limits": JERK_LIMITS, "dt": 0.25, "order": "acceleration",
+        "contain_control_points": False, "control_weight": 1e-4, "surrogate_delta": 0.01,
+    }
+    kw.update(overrides)
+    return MotionPlanningSpec(**kw)
+
+
+def build_iiwa_graph(
+    target_region: str | None = TARGET_REGION,
+    target_point=None,
+    *,
+    spec: MotionPlanningSpec | None = None,
+    **spec_overrides: Any,
+) -> MotionGraph:
+    """Build the iiwa motion graph.
+
+    Parameters
+    ----------
+    target_region : str or None
+        ``"RB"`` (default): the synthesis graph of §3.2 (17 vertices, 54 edges; the overlap edges
+        leaving the target region are removed).  ``None``: the query-independent graph
+        (16 vertices, 38 overlap edges + 16 self-loops = 54 edges).
+    target_point : array_like, optional
+        Fixed target configuration (target vertex = the point); default: the target vertex set
+        is the whole target region (goal-conditioned, regime A).
+    spec : MotionPlanningSpec, optional
+        Default :func:`iiwa_spec` with ``spec_overrides``.
+
+    Returns
+    -------
+    MotionGraph
+    """
+    if spec is None:
+        spec = iiwa_spec(**spec_overrides)
+    elif spec_overrides:
+        spec = spec.replace(**spec_overrides)
+    return build_motion_graph(
+        iiwa_regions(), spec, target_region=target_region, target_point=target_point,
+        target_name=TARGET, pairs=iiwa_overlap_pairs(), name="iiwa",
+    )
+
+
+@functools.lru_cache(maxsize=4)
+def _cached_graph(contain_control_points: bool, order: str) -> MotionGraph:
+    return build_iiwa_graph(contain_control_points=contain_control_points, order=order)
+
+
+def iiwa_graph(contain_control_points: bool = False, order: str = "acceleration") -> MotionGraph:
+    """The goal-conditioned graph toward ``RB`` with the default spec (built once, cached)."""
+    return _cached_graph(bool(contain_control_points), order)
+
+
+# ------------------------------------------------------------------------------------ queries
+@dataclass(frozen=True, eq=False)
+class IiwaQuery:
+    """One planning query: from ``q_s`` at rest in ``start`` to ``q_t`` at rest in ``target``.
+
+    Attributes
+    ----------
+    index : int
+    start : str
+        Start region (the source vertex).
+    q_s, q_t : numpy.ndarray
+        Start and target configurations (7-D).
+    target_region : str
+    """
+
+    index: int
+    start: str
+    q_s: np.ndarray
+    q_t: np.ndarray
+    target_region: str = TARGET_REGION
+
+    @property
+    def name(self) -> str:
+        """A short label, e.g. ``"LS_T-03"``."""
+        return f"{self.start}-{self.index % 100:02d}"
+
+    def x_source(self, motion: MotionGraph) -> np.ndarray:
+        """The source knot ``(q_s, 0)`` (``(q_s, 0, 0)`` for the jerk order)."""
+        return motion.source_state(self.q_s)
+
+    def __iter__(self):  # unpack as (q_s, q_t)
+        return iter((self.q_s, self.q_t))
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready description."""
+        return {"index": self.index, "start": self.start, "target_region": self.target_region,
+                "q_s": self.q_s.tolist(), "q_t": self.q_t.tolist()}
+
+
+def _interior_samples(R: HPolytope, n: int, seed: int, margin: float = 1e-6) -> np.ndarray:
+    """``n`` hit-and-run samples (burn-in 200, thinning 20) with slack at least ``margin``."""
+    out: list[np.ndarray] = []
+    extra = 0
+    while len(out) < n:
+        pts = R.sample(n + extra, seed=seed + extra, burn_in=200, thin=20)
+        out = [p for p in pts if float(np.max(R.A @ p - R.b)) < -margin]
+        extra += max(1, n // 4)
+    return np.array(out[:n])
+
+
+def make_iiwa_queries(seed: int = 0, n_per_shelf: int = 33) -> list[IiwaQuery]:
+    """The seeded query set of §3.7: 3 × 33 = 99 shelf-to-bin queries.
+
+    ``n_per_shelf`` hit-and-run samples (burn-in 200, thinning 20, from the Chebyshev centre)
+    from each of ``LS_T``, ``LS_M``, ``LS_B`` as starts and as many from ``RB`` as targets;
+    start ``i`` of every shelf is paired with target ``i``.  Both ends are strictly inside
+    their regions (slack > 1e-6); velocities are zero at both ends.
+
+    Parameters
+    ----------
+    seed : int
+        Seed of ``numpy.random.default_rng`` that draws the four sampler seeds.
+    n_per_shelf : int
+
+    Returns
+    -------
+    list of IiwaQuery
+        Ordered shelf by shelf (``LS_T`` first); each unpacks as ``(q_s, q_t)``.
+    """
+    regions = iiwa_regions()
+    rng = np.random.default_rng(seed)
+    seeds = [int(s) for s in rng.integers(0, 2**31 - 1, size=len(SHELVES) + 1)]
+    targets = _interior_samples(regions[TARGET_REGION], n_per_shelf, seeds[-1])
+    out = []
+    for k, shelf in enumerate(SHELVES):
+        starts = _interior_samples(regions[shelf], n_per_shelf, seeds[k])
+        for i in range(n_per_shelf):
+            q_s, q_t = starts[i].copy(), targets[i].copy()
+            q_s.setflags(write=False)
+            q_t.setflags(write=False)
+            out.append(IiwaQuery(k * 100 + i, shelf, q_s, q_t))
+    return out
+
+
+# ------------------------------------------------------------------------------------ synthesis
+def synthesis_options(**overrides: Any):
+    """The synthesis settings of §3.6 as a ``SynthesisOptions``.
+
+    Regime (A) (goal-conditioned), no S-procedure products, PSD quadratic potentials, polytope
+    moments by hit-and-run sampling.
+    """
+    from ..costtogo import SynthesisOptions
+
+    kw: dict[str, Any] = {"goal_conditioned": True, "products": "none",
+                          "potential_type": "psd", "moments": "sampling"}
+    kw.update(overrides)
+    return SynthesisOptions(**kw)
+
+
+def push_up(motion: MotionGraph | None = None) -> tuple:
+    """Push-up entries: every region vertex, uniform over ``R_v ×`` velocity box (weight 1)."""
+    from ..costtogo import PushUp
+
+    mg = iiwa_graph() if motion is None else motion
+    return tuple(PushUp.uniform(name) for name in mg.regions)
+
+
+def synthesize(motion: MotionGraph | None = None, *, cache_path=None, **overrides: Any):
+    """Synthesize (or load) the goal-conditioned cost-to-go toward ``RB`` (§3.6).
+
+    Parameters
+    ----------
+    motion : MotionGraph, optional
+        Default :func:`iiwa_graph`.
+    cache_path : str or path-like, optional
+        Load the potentials from this ``.npz`` (+ JSON) file if it exists and matches the
+        graph's fingerprint; otherwise synthesize and save them there.
+    **overrides
+        Passed to :func:`synthesis_options`.
+
+    Returns
+    -------
+    CostToGo
+        ``certified`` is False (surrogate δ = 0.01).
+    """
+    from pathlib import Path
+
+    from ..costtogo import CostToGo, synthesize_cost_to_go
+    from ..errors import FingerprintMismatchError
+
+    mg = iiwa_graph() if motion is None else motion
+    if cache_path is not None and Path(cache_path).exists():
+        try:
+            return CostToGo.load(cache_path, mg.gcs)
+        except (FingerprintMismatchError, OSError, ValueError, KeyError):
+            pass  # stale or unreadable cache: synthesize again
+    ctg = synthesize_cost_to_go(mg.gcs, mg.target, push_up=push_up(mg),
+                                options=synthesis_options(**overrides))
+    if cache_path is not None:
+        ctg.save(cache_path)
+    return ctg
+
+
+def search_options(motion: MotionGraph | None = None, *, retime: bool = True, **overrides: Any):
+    """The search settings of §3.6 as a ``SearchOptions``.
+
+    Greedy driver with backtracking, lookahead ``k = 2``, the §3.5 re-timing as post-process
+    hook (``retime=False`` keeps every visit at ``Δt``).  ``overrides`` replace single fields
+    (e.g. ``lookahead=3`` for the second row).
+    """
+    from ..search import SearchOptions
+
+    mg = iiwa_graph() if motion is None else motion
+    kw: dict[str, Any] = {"driver": "greedy", "lookahead": 2}
+    if retime:
+        kw["postprocess_hook"] = make_retime_hook(mg)
+    kw.update(overrides)
+    return SearchOptions(**kw)
+
+
+def _num(x) -> float | None:
+    return None if x is None or not math.isfinite(float(x)) else float(x)
+
+
+def run_trial(
+    query: IiwaQuery,
+    ctg,
+    options=None,
+    *,
+    motion: MotionGraph | None = None,
+    return_result: bool = False,
+) -> dict[str, Any]:
+    """Answer one query with the walk search and check it (the per-trial unit of benchmarks).
+
+    Parameters
+    ----------
+    query : IiwaQuery
+    ctg : CostToGo or None
+        Cost-to-go of :func:`synthesize` (``None``: search without one).
+    options : SearchOptions, optional
+        Default :func:`search_options` (with re-timing).
+    motion : MotionGraph, optional
+        The graph ``ctg`` was synthesized on (default :func:`iiwa_graph`).
+    return_result : bool
+        Also return the :class:`WalkResult` under ``"result"`` (not JSON-ready).
+
+    Returns
+    -------
+    dict
+        ``query, status, success, cost, duration, lower_bound, lower_bound_certified, wall_s,
+        solver_s, simulated_parallel_s, num_solves, expansions, verified, limits_ok, limits,
+        walk``; ``success`` means solved, verified and within every limit.
+    """
+    from ..search import shortest_walk
+    from ..verify import verify_walk
+
+    mg = iiwa_graph() if motion is None else motion
+    opts = search_options(mg) if options is None else options
+    xs = query.x_source(mg)
+    t0 = time.perf_counter()
+    res = shortest_walk(mg.gcs, query.start, xs, mg.target, np.asarray(query.q_t),
+                        cost_to_go=ctg, options=opts)
+    wall = time.perf_counter() - t0
+    verified = limits_ok = False
+    violations: tuple[str, ...] = ()
+    limits = None
+    if res.success:
+        rep = verify_walk(mg.gcs, res, tol=1e-6, x_source=xs)
+        verified, violations = bool(rep.ok), tuple(rep.violations)
+        lim = check_motion_limits(mg, res, tol=1e-6)
+        limits_ok, limits = bool(lim.ok), lim.to_dict()
+    t, s = res.timings, res.stats
+    out: dict[str, Any] = {
+        "query": query.name,
+        "status": res.status,
+        "success": bool(res.success and verified and limits_ok),
+        "cost": _num(res.cost),
+        "duration": _num(mg.duration(res)) if res.success else None,
+        "lower_bound": _num(res.lower_bound),
+        "lower_bound_certified": bool(res.lower_bound_certified),
+        "wall_s": float(t.wall_s) if t.wall_s else wall,
+        "solver_s": float(t.solver_s),
+        "simulated_parallel_s": _num(t.simulated_parallel_s),
+        "num_solves": int(s.num_solves),
+        "expansions": int(s.expansions),
+        "verified": verified,
+        "limits_ok": limits_ok,
+        "limits": limits,
+        "violations": list(violations[:5]),
+        "walk": list(res.walk),
+    }
+    if return_result:
+        out["result"] = res
+    return out
+
+
+# ------------------------------------------------------------------------------------ plotting
+def plot_iiwa_result(motion: MotionGraph, result: WalkResult, path, *, title: str = "") -> None:
+    """Write a PNG: joint positions, and velocity / acceleration as fractions of their limits.
+
+    Parameters
+    ----------
+    motion : MotionGraph
+    result : WalkResult
+        A solved walk.
+    path : str or path-like
+    title : str
+    """
+    from ..plotting import new_figure, save_figure
+
+    tr = sample_trajectory(motion, result, samples_per_step=25)
+    spec = motion.spec
+    v = np.asarray(spec.velocity_limits)
+    a = np.asarray(spec.acceleration_limits)
+    fig, axes = new_figure(3, 1, figsize=(8, 8), sharex=True)
+    t = tr["t"]
+    for j in range(spec.n):
+        axes[0].plot(t, tr["q"][:, j], label=f"q{j + 1}")
+        axes[1].plot(t, tr["qd"][:, j] / v[j])
+        axes[2].plot(t, tr["qdd"][:, j] / a[j])
+    # visit boundaries and region labels
+    dts = motion.step_durations(result)
+    edges = np.concatenate([[0.0], np.cumsum(dts)])
+    for ax in axes:
+        for x in edges:
+            ax.axvline(x, color="0.85", lw=0.6, zorder=0)
+    xform = axes[0].get_xaxis_transform()
+    for i, (lo, hi) in enumerate(itertools.pairwise(edges)):
+        axes[0].text(0.5 * (lo + hi), 1.02, result.walk[i], transform=xform,
+                     ha="center", va="bottom", fontsize=6, rotation=60)
+    for ax, lab in zip(axes[1:], ("q̇ / v_max", "q̈ / a_max")):
+        ax.axhline(1.0, color="k", ls="--", lw=0.8)
+        ax.axhline(-1.0, color="k", ls="--", lw=0.8)
+        ax.set_ylabel(lab)
+        ax.set_ylim(-1.15, 1.15)
+    axes[0].set_ylabel("q (rad)")
+    axes[0].legend(fontsize=6, ncol=7, loc="lower center")
+    axes[2].set_xlabel("t (s)")
+    fig.suptitle(title or f"iiwa: {len(result.walk) - 1} visits, {float(np.sum(dts)):.3f} s")
+    save_figure(fig, path)
+
+
+# ------------------------------------------------------------------------------------ demo
+def run_demo(
+    seed: int = 0,
+    plot=None,
+    *,
+    query_index: int = 0,
+    cache_path=None,
+    contain_control_points: bool = False,
+    retime: bool = True,
+    **search_overrides: Any,
+) -> dict[str, Any]:
+    """Synthesize, search, verify and report one iiwa query (``gcswalk demo iiwa``).
+
+    Parameters
+    ----------
+    seed : int
+        Seed of :func:`make_iiwa_queries`.
+    plot : str or path-like, optional
+        Write a PNG of the trajectory (positions, velocity and acceleration ratios) there.
+    query_index : int
+        Which of the 99 queries (0 = first ``LS_T`` query).
+    cache_path : str or path-like, optional
+        Load/save the cost-to-go (see :func:`synthesize`).
+    contain_control_points : bool
+        Also keep the middle Bézier control points in their regions.
+    retime : bool
+        Apply the §3.5 re-timing.
+    **search_overrides
+        Passed to :func:`search_options`.
+
+    Returns
+    -------
+    dict
+        JSON-ready: ``problem, query, graph {vertices, edges}, status, success, walk, cost,
+        duration, lower_bound, lower_bound_certified, certified_note, verified, limits_ok,
+        limits, timings {wall_s, solver_s, simulated_parallel_s, synthesis_s,
+        synthesis_wall_s}, num_solves, expansions`` and ``plot`` when a picture was written.
+    """
+    queries = make_iiwa_queries(seed)
+    if not 0 <= query_index < len(queries):
+        raise GCSModelError(f"query_index must be in 0..{len(queries) - 1}, got {query_index}")
+    q = queries[query_index]
+    mg = iiwa_graph(contain_control_points=contain_control_points)
+    t0 = time.perf_counter()
+    ctg = synthesize(mg, cache_path=cache_path)
+    synthesis_wall = time.perf_counter() - t0
+    opts = search_options(mg, retime=retime, **search_overrides)
+    trial = run_trial(q, ctg, opts, motion=mg, return_result=True)
+    res: WalkResult = trial.pop("result")
+    out: dict[str, Any] = {
+        "problem": "iiwa",
+        "query": q.to_dict(),
+        "graph": {"vertices": len(mg.gcs.vertices), "edges": len(mg.gcs.edges)},
+        "status": trial["status"],
+        "success": trial["success"],
+        "walk": trial["walk"],
+        "num_steps": max(len(trial["walk"]) - 1, 0),
+        "cost": trial["cost"],
+        "duration": trial["duration"],
+        "lower_bound": trial["lower_bound"],
+        "lower_bound_certified": trial["lower_bound_certified"],
+        "certified_note": "the synthesis uses the surrogate cost l + 0.01(|q_u - q_t|^2 + "
+                          "|q_v - q_t|^2), so the bound is not a certified lower bound",
+        "verified": trial["verified"],
+        "limits_ok": trial["limits_ok"],
+        "limits": trial["limits"],
+        "timings": {
+            "wall_s": trial["wall_s"],
+            "solver_s": trial["solver_s"],
+            "simulated_parallel_s": trial["simulated_parallel_s"],
+            "synthesis_s": _num(getattr(ctg, "build_time", 0.0) + getattr(ctg, "solve_time", 0.0)),
+            "synthesis_wall_s": synthesis_wall,
+        },
+        "num_solves": trial["num_solves"],
+        "expansions": trial["expansions"],
+        "message": res.message,
+    }
+    if plot is not None and res.success:
+        plot_iiwa_result(mg, res, plot, title=f"iiwa {q.name} -> RB: {trial['duration']:.3f} s")
+        out["plot"] = str(plot)
+    return out
