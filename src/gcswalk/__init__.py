@@ -5,6 +5,7 @@ walk queries.  The public API is re-exported here; modules starting with ``_`` a
 """
 
 from ._conic import SolverSettings, Status
+from .baselines.enumerate import EnumerationResult, enumerate_walks
 from .costs import (
     NormCost,
     QuadraticCost,
@@ -12,6 +13,14 @@ from .costs import (
     edge_l2_distance,
     edge_squared_distance,
     quadratic_on,
+)
+from .costtogo import (
+    BellmanReport,
+    CostToGo,
+    PushUp,
+    SynthesisOptions,
+    check_bellman,
+    synthesize_cost_to_go,
 )
 from .errors import (
     FingerprintMismatchError,
@@ -24,17 +33,22 @@ from .errors import (
 from .graph import Dynamics, Edge, GraphOfConvexSets, Vertex
 from .restriction import solve_restriction
 from .results import SearchStats, Timings, WalkResult
+from .search import SearchOptions, WalkPlanner, shortest_walk
 from .sets import Box, CartesianProduct, ConvexSet, Ellipsoid, HPolytope, Intersection, Point
+from .verify import Verification, verify_walk
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "BellmanReport",
     "Box",
     "CartesianProduct",
     "ConvexSet",
+    "CostToGo",
     "Dynamics",
     "Edge",
     "Ellipsoid",
+    "EnumerationResult",
     "FingerprintMismatchError",
     "GCSModelError",
     "GCSWalkError",
@@ -44,19 +58,29 @@ __all__ = [
     "Intersection",
     "NormCost",
     "Point",
+    "PushUp",
     "QuadraticCost",
+    "SearchOptions",
     "SearchStats",
     "SolverError",
     "SolverSettings",
     "Status",
     "SynthesisError",
+    "SynthesisOptions",
     "Timings",
+    "Verification",
     "Vertex",
+    "WalkPlanner",
     "WalkResult",
     "__version__",
+    "check_bellman",
     "constant_cost",
     "edge_l2_distance",
     "edge_squared_distance",
+    "enumerate_walks",
     "quadratic_on",
+    "shortest_walk",
     "solve_restriction",
+    "synthesize_cost_to_go",
+    "verify_walk",
 ]

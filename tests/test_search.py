@@ -1,0 +1,226 @@
+"""Tests of the walk search: Example 1 with its bound, random graphs against enumeration,
+limits, errors and determinism."""
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from gcswalk import (
+    Box,
+    Ellipsoid,
+    GraphOfConvexSets,
+    HPolytope,
+    InfeasibleQueryError,
+    Point,
+    PushUp,
+    QuadraticCost,
+    SearchOptions,
+    Status,
+    SynthesisError,
+    WalkPlanner,
+    edge_squared_distance,
+    enumerate_walks,
+    shortest_walk,
+    synthesize_cost_to_go,
+    verify_walk,
+)
+from gcswalk.problems.example1 import X_SOURCE, X_TARGET, example1
+
+
+@pytest.fixture(scope="module")
+def ex1():
+    g = example1()
+    ctg = synthesize_cost_to_go(g, "t", push_up=[PushUp.dirac("s", X_SOURCE)])
+    return g, ctg
+
+
+@pytest.mark.parametrize("k", [2, 3])
+def test_example1_with_bound_finds_the_optimum(ex1, k):
+    g, ctg = ex1
+    r = shortest_walk(g, "s", X_SOURCE, "t", X_TARGET, cost_to_go=ctg,
+                      options=SearchOptions(lookahead=k))
+    assert r.status == Status.SOLVED
+    assert r.cost <= 28.52
+    assert r.walk == ("s", "a", "a", "a", "b", "c", "b", "t")
+    assert verify_walk(g, r).ok
+    assert r.lower_bound == pytest.approx(28.068, abs=1e-3)
+    assert r.lower_bound_certified and r.gap == pytest.approx(r.cost - r.lower_bound)
+    assert r.timings.wall_s >= r.timings.solver_s > 0
+    assert r.num_solves == r.stats.num_solves > 0
+
+
+def test_example1_lookahead_one_is_reported(ex1):
+    g, ctg = ex1
+    r = shortest_walk(g, "s", X_SOURCE, "t", X_TARGET, cost_to_go=ctg,
+                      options=SearchOptions(lookahead=1))
+    # reported, not asserted against the optimum (problems.md section 1.2, item 4)
+    assert r.success and verify_walk(g, r).ok and r.cost >= r.lower_bound - 1e-6
+    print(f"k=1: {'-'.join(r.walk)} cost {r.cost:.3f}")
+
+
+def test_astar_driver_and_prefix_reoptimization(ex1):
+    g, ctg = ex1
+    for opts in (SearchOptions(driver="astar"), SearchOptions(prefix_reoptimization=True)):
+        r = shortest_walk(g, "s", X_SOURCE, "t", X_TARGET, cost_to_go=ctg, options=opts)
+        assert r.success and verify_walk(g, r).ok
+        assert r.cost == pytest.approx(28.508125, abs=1e-4)
+
+
+def test_determinism_and_planner_reuse(ex1):
+    g, ctg = ex1
+    with WalkPlanner(g, "t", ctg) as planner:
+        a = planner.solve("s", X_SOURCE, X_TARGET)
+        b = planner.solve("s", X_SOURCE, X_TARGET)
+    c = shortest_walk(g, "s", X_SOURCE, "t", X_TARGET, cost_to_go=ctg)
+    assert a.walk == b.walk == c.walk
+    assert a.cost == b.cost == c.cost
+    assert b.timings.build_s == 0.0  # the second query reuses every compiled program
+
+
+def test_cycle_elimination_removes_a_detour():
+    g = GraphOfConvexSets()
+    g.add_vertex("s", Point([0.0, 0.0]))
+    g.add_vertex("a", Box([1, -1], [2, 1]))
+    g.add_vertex("b", Box([3, -1], [4, 1]))
+    g.add_vertex("t", Point([5.0, 0.0]))
+    cost = edge_squared_distance(2, constant=1.0)
+    for u, v in [("s", "a"), ("a", "b"), ("b", "a"), ("b", "t")]:
+        g.add_edge(u, v, cost=cost)
+    from gcswalk.postprocess import cycle_candidates, run_length_candidates
+
+    assert cycle_candidates(("s", "a", "b", "a", "b", "t"), 10)[0] == ("s", "a", "b", "t")
+    shorter = run_length_candidates(("s", "a", "a", "a", "a", "t"), 4)[0]
+    assert shorter[0] == ("s", "a", "a", "a", "t") and shorter[-1] == ("s", "a", "t")
+    r = shortest_walk(g, "s", [0, 0], "t", [5, 0])
+    assert r.walk == ("s", "a", "b", "t") and verify_walk(g, r).ok
+
+
+def test_prohibited_subsequences_and_visit_cap(ex1):
+    g, ctg = ex1
+    opts = SearchOptions(prohibited_subsequences=(("a", "a", "a"),))
+    r = shortest_walk(g, "s", X_SOURCE, "t", X_TARGET, cost_to_go=ctg, options=opts)
+    assert r.success and ("a", "a", "a") not in {r.walk[i:i + 3] for i in range(len(r.walk))}
+    assert verify_walk(g, r).ok
+    r2 = shortest_walk(g, "s", X_SOURCE, "t", X_TARGET, cost_to_go=ctg,
+                       options=SearchOptions(max_visits_per_vertex=1))
+    assert len(set(r2.walk)) == len(r2.walk)
+    assert r2.cost == pytest.approx(35.324, abs=1e-3)  # paths only: the SPP optimum
+
+
+def test_unreachable_target_and_budget():
+    g = GraphOfConvexSets()
+    g.add_vertex("s", Point([0.0]))
+    g.add_vertex("a", Box([0], [1]))
+    g.add_vertex("far", Box([5], [6]))
+    g.add_vertex("t", Point([9.0]))
+    g.add_edge("s", "a", cost=edge_squared_distance(1, constant=1.0))
+    g.add_edge("a", "a", cost=edge_squared_distance(1, constant=1.0))
+    g.add_edge("a", "far", cost=edge_squared_distance(1, constant=1.0),
+               inequalities=(np.array([[0.0, 1.0]]), [0.5]))  # x_v <= 0.5: infeasible
+    g.add_edge("far", "t", cost=edge_squared_distance(1, constant=1.0))
+    r = shortest_walk(g, "s", [0.0], "t", options=SearchOptions(max_expansions=50))
+    assert r.status in (Status.INFEASIBLE, Status.BUDGET_EXHAUSTED)
+    assert r.stats.expansions > 0 and r.num_solves > 0 and r.timings.wall_s < 10
+    g2 = GraphOfConvexSets()
+    g2.add_vertex("s", Point([0.0]))
+    g2.add_vertex("t", Point([1.0]))
+    g2.add_vertex("x", Point([2.0]))
+    g2.add_edge("x", "t")
+    r2 = shortest_walk(g2, "s", [0.0], "t")
+    assert r2.status == Status.INFEASIBLE and "no path" in r2.message
+
+
+def test_time_limit_is_honoured(ex1):
+    g, _ = ex1
+    r = shortest_walk(g, "s", X_SOURCE, "t", X_TARGET,
+                      options=SearchOptions(lookahead=3, driver="astar", time_limit=0.05,
+                                            max_expansions=10**6))
+    assert r.status == Status.TIMEOUT and r.timings.wall_s < 1.0
+
+
+def test_source_outside_its_set_raises(ex1):
+    g, ctg = ex1
+    with pytest.raises(InfeasibleQueryError, match="vertex 's'"):
+        shortest_walk(g, "s", [1.0, 1.0], "t", X_TARGET, cost_to_go=ctg)
+
+
+@pytest.mark.parametrize("parallel", ["threads", "processes"])
+def test_parallel_backends_give_identical_results(ex1, parallel):
+    g, ctg = ex1
+    serial = shortest_walk(g, "s", X_SOURCE, "t", X_TARGET, cost_to_go=ctg)
+    par = shortest_walk(g, "s", X_SOURCE, "t", X_TARGET, cost_to_go=ctg,
+                        options=SearchOptions(parallel=parallel, n_workers=2))
+    assert par.walk == serial.walk
+    assert par.cost == pytest.approx(serial.cost, abs=1e-9)
+
+
+# ------------------------------------------------------------------------- random graphs
+def _random_set(draw, i: int):
+    kind = draw(st.sampled_from(["box", "poly", "ellipse", "point"]))
+    cx, cy = draw(st.floats(-4, 4)), draw(st.floats(-4, 4))
+    if kind == "box":
+        w, h = draw(st.floats(0.3, 2)), draw(st.floats(0.3, 2))
+        return Box([cx - w, cy - h], [cx + w, cy + h])
+    if kind == "poly":
+        r = draw(st.floats(0.5, 2))
+        ang = np.sort(np.array(draw(st.lists(st.floats(0, 2 * np.pi), min_size=3, max_size=5))))
+        if np.ptp(ang) < 1.0:
+            ang = np.array([0.0, 2.1, 4.2])
+        pts = np.c_[cx + r * np.cos(ang), cy + r * np.sin(ang)]
+        try:
+            return HPolytope.from_vertices(np.vstack([pts, [cx + 0.1, cy + 0.1]]))
+        except Exception:
+            return Box([cx - r, cy - r], [cx + r, cy + r])
+    if kind == "ellipse":
+        a, b = draw(st.floats(0.5, 2)), draw(st.floats(0.5, 2))
+        return Ellipsoid(np.diag([1 / a, 1 / b]), [cx, cy])
+    return Point([cx, cy])
+
+
+@st.composite
+def random_gcs(draw):
+    n = draw(st.integers(1, 4))  # intermediate vertices
+    g = GraphOfConvexSets("random")
+    g.add_vertex("s", Point([draw(st.floats(-5, 5)), draw(st.floats(-5, 5))]))
+    names = [f"v{i}" for i in range(n)]
+    for i, name in enumerate(names):
+        g.add_vertex(name, _random_set(draw, i))
+    g.add_vertex("t", Point([draw(st.floats(-5, 5)), draw(st.floats(-5, 5))]))
+    base = edge_squared_distance(2, constant=1.0)
+    for u in ["s", *names]:
+        for v in [*names, "t"]:
+            if u == "s" and v == "t":
+                continue
+            if draw(st.floats(0, 1)) < 0.6 or (u == v and draw(st.booleans())):
+                terms = [base]
+                if draw(st.booleans()):
+                    M = np.array(draw(st.lists(st.floats(-1, 1), min_size=16, max_size=16)))
+                    M = M.reshape(4, 4)
+                    terms.append(QuadraticCost(0.2 * M @ M.T))
+                g.add_edge(u, v, cost=terms)
+    return g
+
+
+@settings(max_examples=30, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@given(random_gcs())
+def test_random_graphs_against_enumeration(g):
+    x_s = g.vertex("s").set.chebyshev_center()[0]
+    x_t = g.vertex("t").set.chebyshev_center()[0]
+    exact = enumerate_walks(g, "s", x_s, "t", x_t, max_steps=6, num_best=1)
+    ctg = None
+    try:
+        ctg = synthesize_cost_to_go(g, "t", push_up=[PushUp.dirac("s", x_s)])
+    except SynthesisError:  # the source may not reach the target: nothing to guide
+        ctg = None
+    r = shortest_walk(g, "s", x_s, "t", x_t, cost_to_go=ctg,
+                      options=SearchOptions(max_expansions=300))
+    if exact.ranked:
+        assert r.success, r.message
+    if r.success:
+        assert verify_walk(g, r).ok
+        if r.lower_bound is not None:
+            assert r.cost >= r.lower_bound - 1e-6
+            if exact.ranked:
+                assert r.lower_bound <= exact.ranked[0][1] + 1e-6
