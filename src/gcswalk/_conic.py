@@ -302,55 +302,52 @@ class ConicProgram:
         self.tags = tags or {}
         self._solver = None
         self._settings: SolverSettings | None = None
-        self._dirty = False
         self._lock = threading.Lock()
+        self.num_variables = P.shape[0]
+        self.num_rows = A.shape[0]
 
-    @property
-    def num_variables(self) -> int:
-        """Number of decision variables."""
-        return self.P.shape[0]
-
-    @property
-    def num_rows(self) -> int:
-        """Number of constraint rows."""
-        return self.A.shape[0]
-
-    def solve(self, settings: SolverSettings, *, b=None, A=None, q=None) -> ConicSolution:
+    def solve(self, settings: SolverSettings, *, b=None, A_values=None) -> ConicSolution:
         """Solve with Clarabel; never raises on solver failure, read ``status`` instead.
 
-        ``b``, ``A`` (same sparsity) and ``q`` replace the stored data for this solve only.  The
-        first solve keeps its Clarabel solver; later solves with the same settings update its
-        data in place instead of rebuilding it (when Clarabel allows it and no other thread is
-        using it).  ``solve_time`` is the wall time of Clarabel's ``solve`` call itself
+        Parameters
+        ----------
+        settings : SolverSettings
+        b : numpy.ndarray, optional
+            Right-hand side for this solve (default: the stored ``b``).
+        A_values : (positions, values), optional
+            New values of some entries of ``A.data`` for this solve (same sparsity).
+
+        The first solve keeps its Clarabel solver; later solves with the same settings update
+        its data in place instead of rebuilding it (when Clarabel allows it and no other thread
+        is using it).  ``solve_time`` is the wall time of Clarabel's ``solve`` call itself
         (Clarabel's own counter accumulates across updates).
         """
         t0 = time.perf_counter()
         b = self.b if b is None else b
-        new_A, new_q = A is not None, q is not None
-        A = self.A if A is None else A
-        q = self.q if q is None else q
         if self._solver is not None and self._settings is settings and self._lock.acquire(False):
             solver = self._solver
             try:
-                if new_A or new_q or self._dirty:
-                    solver.update(b=b, q=q, A=A)
-                    self._dirty = new_A or new_q
-                else:
+                if A_values is None:
                     solver.update(b=b)
+                else:
+                    solver.update(b=b, A=A_values)
                 t1 = time.perf_counter()
                 sol = solver.solve()
                 t2 = time.perf_counter()
-                out = self._solution(sol, t0, t1, t2)
             finally:
                 self._lock.release()
-            return out
-        solver = clarabel.DefaultSolver(self.P, q, A, b, self.cones, settings.to_clarabel())
+            return self._solution(sol, t0, t1, t2)
+        A = self.A
+        if A_values is not None:
+            data = A.data.copy()
+            data[A_values[0]] = A_values[1]
+            A = sp.csc_matrix((data, A.indices, A.indptr), shape=A.shape)
+        solver = clarabel.DefaultSolver(self.P, self.q, A, b, self.cones, settings.to_clarabel())
         t1 = time.perf_counter()
         sol = solver.solve()
         t2 = time.perf_counter()
         if self._solver is None and solver.is_data_update_allowed():
             self._solver, self._settings = solver, settings
-            self._dirty = A is not self.A or q is not self.q
         return self._solution(sol, t0, t1, t2)
 
     def _solution(self, sol, t0: float, t1: float, t2: float) -> ConicSolution:

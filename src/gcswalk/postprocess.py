@@ -43,7 +43,7 @@ def _solve_batch(planner: WalkPlanner, run: _Run, walks, x_source) -> list[WalkR
                                target_point=run.x_target is not None and w[-1] == planner.target,
                                cache=planner._cache)
         ys, us = prog.unpack(r.x)
-        costs = prog.step_costs(planner.gcs, ys, us)
+        costs = tuple(prog.step_costs_at(r.x).tolist())
         results.append(WalkResult(r.status, tuple(w), ys, us, costs, float(sum(costs))))
     return results
 

@@ -140,13 +140,13 @@ class WalkProgram:
             b.add_quadratic(self.is_, np.eye(r))
         self.conic = b.build()
         self._head_costs = tuple(v.cost for v in verts[1:])
-        self._prepare_cost_eval()
+        self._preparestep_costs_at()
         self._src_rows = slice(*self.conic.tags["src"][0])
         self._tgt_rows = slice(*self.conic.tags["tgt"][0]) if target_point else None
         if terminal_rows:
             lo, hi = self.conic.tags["J"][0]
             self._J_rows = slice(lo, hi)
-            self._J_pos = _data_positions(self.conic.A, np.arange(lo, hi), self.iy[K])
+            self._J_pos_flat = _data_positions(self.conic.A, np.arange(lo, hi), self.iy[K]).ravel()
         self.build_time = time.perf_counter() - t0
 
     @property
@@ -172,15 +172,13 @@ class WalkProgram:
             if x_target is None:
                 raise GCSModelError("this program was compiled for a target point")
             b[self._tgt_rows] = x_target
-        A = c.A
+        values = None
         if self.terminal_rows:
             if F is None or F.shape != (self.terminal_rows, 1 + len(self.iy[-1])):
                 raise GCSModelError("terminal factor F has the wrong shape")
             b[self._J_rows] = F[:, 0]
-            data = A.data.copy()
-            data[self._J_pos] = -F[:, 1:]
-            A = sp.csc_matrix((data, A.indices, A.indptr), shape=A.shape)
-        return c.solve(settings, b=b, A=A)
+            values = (self._J_pos_flat, -F[:, 1:].ravel())
+        return c.solve(settings, b=b, A_values=values)
 
     def unpack(self, x: np.ndarray) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
         """Split a solution vector into points ``y_0..y_K`` and edge values ``u_1..u_K``."""
@@ -194,9 +192,9 @@ class WalkProgram:
             raw[self.iy[i]] = ys[i]
         for i in range(n):
             raw[self.iu[i]] = us[i]
-        return tuple(self._cost_eval(raw)[:n].tolist())
+        return tuple(self.step_costs_at(raw)[:n].tolist())
 
-    def _prepare_cost_eval(self) -> None:
+    def _preparestep_costs_at(self) -> None:
         """Stack every step's quadratic terms block-diagonally for vectorized evaluation."""
         blocks, idx, qs, consts, starts, norms = [], [], [], [], [], []
         start = 0
@@ -239,8 +237,8 @@ class WalkProgram:
         self._ce_starts = np.array(starts, dtype=np.int64)
         self._ce_norms = norms
 
-    def _cost_eval(self, x: np.ndarray) -> np.ndarray:
-        """Per-step costs at the raw solution vector ``x``."""
+    def step_costs_at(self, x: np.ndarray) -> np.ndarray:
+        """Per-step true costs (edge plus head vertex) at a raw solution vector ``x``."""
         xs = x[self._ce_idx]
         v = xs * (self._ce_Q @ xs) + self._ce_q * xs
         out = np.add.reduceat(v, self._ce_starts) + self._ce_c
@@ -397,7 +395,7 @@ def _result_from_solution(gcs, prog, sol, x_target, timings, stats, overrides=()
                           x_target=x_target, edge_overrides=overrides,
                           message=f"restriction along {'-'.join(prog.walk)}: {sol.status}")
     ys, us = prog.unpack(sol.x)
-    costs = tuple(prog._cost_eval(sol.x).tolist())
+    costs = tuple(prog.step_costs_at(sol.x).tolist())
     return WalkResult(
         sol.status, prog.walk, ys, us, costs, float(sum(costs)), timings=timings, stats=stats,
         x_target=x_target, edge_overrides=overrides,

@@ -395,20 +395,17 @@ class WalkPlanner:
         for c, task, r in zip(cands, tasks, results):
             if r.status not in Status.OK:
                 continue
-            walk = task[0]
-            prog = self._cache_program(walk, run, task[2])
-            ys, us = prog.unpack(r.x)
-            j = len(node.walk)  # index of the child's point in the solved walk
+            prog = self._cache_program(task[0], run, task[2])
+            costs = prog.step_costs_at(r.x)
             if prefix_mode:
-                points = tuple(ys[: j + 1])
-                values = tuple(us[:j])
-                steps = prog.step_costs(self.gcs, ys[: j + 1], us[:j])
-                g = float(sum(steps))
+                j = len(node.walk)  # index of the child's point in the solved walk
+                points = tuple(r.x[i] for i in prog.iy[: j + 1])
+                values = tuple(r.x[i] for i in prog.iu[:j])
+                g = float(costs[:j].sum())
             else:
-                points = (*node.points, ys[1])
-                values = (*node.edge_values, us[0])
-                step = prog.step_costs(self.gcs, ys[:2], us[:1])[0]
-                g = node.g + step
+                points = (*node.points, r.x[prog.iy[1]])
+                values = (*node.edge_values, r.x[prog.iu[0]])
+                g = node.g + float(costs[0])
             child = _Node((*node.walk, c[1]), points, values, g, c)
             children.append((r.objective, child))
         return children
