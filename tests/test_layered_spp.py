@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import sys
 import time
 
 import numpy as np
@@ -259,3 +260,13 @@ def test_time_limit_mixed_integer_and_bad_queries():
         assert off.status == "unavailable"
     with pytest.raises(InfeasibleQueryError):
         solve_layered_spp(g, "s", [1.0, 0.0], "t", X_TARGET, num_layers=2)
+
+
+def test_missing_drake_gives_an_install_hint(monkeypatch):
+    from gcswalk.baselines.layered_spp import BaselineDependencyError, solve_layered_spp
+
+    for mod in ("pydrake", "pydrake.geometry.optimization", "pydrake.solvers"):
+        monkeypatch.setitem(sys.modules, mod, None)
+    with pytest.raises(BaselineDependencyError, match=r"pip install gcswalk\[baselines\]"):
+        solve_layered_spp(example1(), "s", X_SOURCE, "t", X_TARGET, num_layers=2)
+    assert issubclass(BaselineDependencyError, ImportError)

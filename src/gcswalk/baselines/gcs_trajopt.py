@@ -298,8 +298,10 @@ def retime_bezier_path(
         sv *= max(vr, 1.0) * (1 + 1e-3) if vr > 1 + limit_tol else 1.0
         sa *= max(ar, 1.0) * (1 + 1e-3) if ar > 1 + limit_tol else 1.0
     msg = f"TOPP-RA on {grid.size} grid points"
-    if sv != 1.0 or sa != 1.0:
-        msg += f", limits scaled by 1/{sv:.4f} (velocity) and 1/{sa:.4f} (acceleration)"
+    scaled = [f"{what} limits divided by {k:.4f}"
+              for what, k in (("velocity", sv), ("acceleration", sa)) if k != 1.0]
+    if scaled:
+        msg += " (" + ", ".join(scaled) + " to absorb the grid discretization)"
     return ToppResult("solved", T, smp, vr, ar, time.perf_counter() - t0, msg)
 
 
