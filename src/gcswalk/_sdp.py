@@ -35,6 +35,25 @@ _ROW_TOL = 1e-10
 
 
 # ---------------------------------------------------------------------------------- set rows
+_CLEAN_ROWS: dict[bytes, tuple] = {}
+_CLEAN_ROWS_SIZE = 4096
+
+
+def _clean_rows(S: ConvexSet) -> tuple:
+    """Rows of ``S`` after removing redundant linear rows (one LP per row), cached by content."""
+    key = S.digest()
+    hit = _CLEAN_ROWS.get(key)
+    if hit is None:
+        T = S.remove_redundant_rows()
+        A, b = T.linear_rows()
+        C, d = T.equality_rows()
+        hit = (A, b, C, d, tuple(T.ellipsoid_rows()))
+        if len(_CLEAN_ROWS) >= _CLEAN_ROWS_SIZE:
+            _CLEAN_ROWS.clear()
+        _CLEAN_ROWS[key] = hit
+    return hit
+
+
 class RowCache:
     """Per-synthesis cache of set rows with duplicates and redundant rows removed."""
 
@@ -49,10 +68,12 @@ class RowCache:
         key = id(S)
         hit = self._rows.get(key)
         if hit is None:
-            T = S.remove_redundant_rows() if self.remove_redundant else S
-            A, b = T.linear_rows()
-            C, d = T.equality_rows()
-            hit = (A, b, C, d, tuple(T.ellipsoid_rows()))
+            if self.remove_redundant:
+                hit = _clean_rows(S)
+            else:
+                A, b = S.linear_rows()
+                C, d = S.equality_rows()
+                hit = (A, b, C, d, tuple(S.ellipsoid_rows()))
             self._rows[key] = hit
             self._keep.append(S)
         return hit
