@@ -83,6 +83,22 @@ def test_layered_graph_walks_are_paths():
     assert tuple(strip_layer(n) for n in names) == walk
 
 
+def test_layered_graph_copies_dynamics_without_edge_variable():
+    g = GraphOfConvexSets("shift")
+    g.add_vertex("s", Point([0.0]))
+    g.add_vertex("a", Box([-5.0], [5.0]))
+    g.add_vertex("t", Point([3.0]))
+    shift = Dynamics((0,), np.eye(1), None, [1.0])  # x_v = x_u + 1, no edge variable
+    for u, v in [("s", "a"), ("a", "a"), ("a", "t")]:
+        g.add_edge(u, v, dynamics=shift, cost=QuadraticCost(np.zeros((2, 2)), None, 1.0))
+    lg = build_layered_graph(g, "s", "t", 2)
+    e = lg.edge("a@1", "a@2")
+    assert e.dynamics is not None and e.edge_var_dim == 0
+    assert np.allclose(e.dynamics.c, [1.0])
+    ref = enumerate_walks(g, "s", [0.0], "t", [3.0], max_steps=3)
+    assert ref.best.walk == ("s", "a", "a", "t")
+
+
 def test_layered_graph_rejects_bad_arguments():
     g = example1()
     with pytest.raises(ValueError, match="num_layers"):

@@ -54,7 +54,7 @@ import numpy as np
 
 from ..costs import NormCost, QuadraticCost
 from ..errors import GCSModelError
-from ..graph import Edge, GraphOfConvexSets
+from ..graph import Dynamics, Edge, GraphOfConvexSets
 from ..restriction import check_point
 from ..sets import ConvexSet
 
@@ -122,13 +122,17 @@ def layer_of(name: str) -> int:
 
 
 def _edge_kwargs(e: Edge) -> dict[str, Any]:
+    dyn = e.dynamics
+    if dyn is not None and e.edge_var_dim == 0:
+        # add_edge stores B as an (m, 0) matrix; re-adding needs B=None without an edge variable
+        dyn = Dynamics(dyn.indices, dyn.A, None, dyn.c)
     return {
         "cost": e.cost,
         "surrogate_cost": e.surrogate_cost,
         "edge_var_set": e.edge_var_set,
         "inequalities": None if e.G is None else (e.G, e.h),
         "equalities": None if e.H is None else (e.H, e.k),
-        "dynamics": e.dynamics,
+        "dynamics": dyn,
         "intersect": e.intersect,
         "products": e.products,
     }
