@@ -281,6 +281,10 @@ class LayeredSPPResult:
         Distinct rounded paths whose restriction was solved.
     method : str
         ``"relaxation+rounding"``, ``"relaxation"`` or ``"mixed-integer (<solver>)"``.
+    build_s : float or None
+        Time to build the layered graph and translate it to Drake (inside ``wall_s``).
+    extra : dict
+        Free-form additional data.
     """
 
     status: str
@@ -299,6 +303,7 @@ class LayeredSPPResult:
     num_edges: int = 0
     num_rounded_paths: int = 0
     method: str = ""
+    build_s: float | None = None
     extra: dict = field(default_factory=dict)
 
     @property
@@ -771,11 +776,15 @@ def run_with_hard_timeout(fn: Callable[..., Any], kwargs: dict, timeout: float):
     -------
     tuple
         ``("ok", value)``, ``("error", traceback_text)`` or ``("timeout", None)``.  Where
-        ``fork`` is unavailable the call runs in-process and never returns ``"timeout"``.
+        ``fork`` is unavailable, or inside a daemonic process (a ``multiprocessing.Pool``
+        worker), the call runs in-process and never returns ``"timeout"``.
     """
     try:
         ctx = multiprocessing.get_context("fork")
     except ValueError:  # pragma: no cover - platforms without fork
+        ctx = None
+    if ctx is None or multiprocessing.current_process().daemon:
+        # no fork, or inside a daemonic pool worker (which may not have children): in-process
         try:
             return ("ok", fn(**kwargs))
         except Exception as exc:
@@ -867,7 +876,7 @@ def _run(
         wall_s=wall, solver_s=out["solver_s"], relaxation_cost=out["relaxation_cost"],
         num_layers=num_layers, num_vertices=out["num_vertices"], num_edges=out["num_edges"],
         num_rounded_paths=out["num_rounded_paths"], method=out.get("method", ""),
-        extra={"build_s": out.get("build_s")},
+        build_s=out.get("build_s"),
     )
     if out["status"] != "solved":
         return LayeredSPPResult(out["status"], message="; ".join(notes), **common)
