@@ -1,0 +1,1 @@
+"""Benchmark harnesses (the Table 1 reproduction)."""
