@@ -81,3 +81,10 @@ def test_duplicate_edge_and_target_out_edges():
         g.add_edge("a", "b")
     with pytest.raises(GCSModelError, match="target must have no out-edges"):
         g.validate("a")
+
+
+def test_edge_dynamics_can_be_copied_to_another_edge():
+    g = _two()
+    e = g.add_edge("a", "b", dynamics=Dynamics([0], [[1.0, 0.0]], None, [1.0]))
+    g.add_edge("b", "a", dynamics=e.dynamics)  # B stored as an empty (1, 0) matrix
+    assert g.edge("b", "a").dynamics.B.shape == (1, 0)

@@ -100,3 +100,13 @@ def test_hit_and_run_is_seeded_uniform_and_inside():
 def test_bad_sets_raise_model_errors(make, match):
     with pytest.raises(GCSModelError, match=match):
         make()
+
+
+def test_emptiness_of_a_far_apart_intersection_in_many_rows():
+    rng = np.random.default_rng(1)
+    A = rng.normal(size=(200, 7))
+    A /= np.linalg.norm(A, axis=1, keepdims=True)
+    c1, c2 = np.zeros(7), np.full(7, 3.0)
+    P = HPolytope(np.vstack([A, A]), np.concatenate([A @ c1 + 0.5, A @ c2 + 0.5]))
+    assert P.is_empty()
+    assert not HPolytope(A, A @ c1 + 0.5).is_empty()

@@ -365,7 +365,7 @@ class GraphOfConvexSets:
                 f"{where}: dynamics indices {dyn.indices} out of range 0..{n_v - 1}"
             )
         A = _mat(where, "dynamics A", dyn.A, m, n_u)
-        if dyn.B is None:
+        if dyn.B is None or (d == 0 and np.size(dyn.B) == 0):
             B = np.zeros((m, d))
         else:
             if d == 0:

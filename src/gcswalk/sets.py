@@ -584,13 +584,17 @@ def _chebyshev_center(S: ConvexSet) -> tuple[np.ndarray | None, float]:
     cost = np.zeros(k + 1)
     cost[-1] = -1.0
     A_ub = np.hstack([AN, norms[:, None]]) if AN.shape[0] else np.zeros((0, k + 1))
-    res = linprog(
-        cost,
-        A_ub=A_ub if A_ub.shape[0] else None,
-        b_ub=bN if A_ub.shape[0] else None,
-        bounds=[(None, None)] * k + [(None, r_cap)],
-        method="highs",
-    )
+    # r >= -1 keeps the LP bounded; a set that needs a larger negative margin is infeasible
+    for method in ("highs-ds", "highs-ipm"):
+        res = linprog(
+            cost,
+            A_ub=A_ub if A_ub.shape[0] else None,
+            b_ub=bN if A_ub.shape[0] else None,
+            bounds=[(None, None)] * k + [(-1.0, r_cap)],
+            method=method,
+        )
+        if res.status in (0, 2):
+            break
     if res.status == 2:
         return None, -np.inf
     if res.status != 0:
