@@ -224,3 +224,15 @@ def test_random_graphs_against_enumeration(g):
             assert r.cost >= r.lower_bound - 1e-6
             if exact.ranked:
                 assert r.lower_bound <= exact.ranked[0][1] + 1e-6
+
+
+def test_k_step_table_prunes_without_changing_the_answer(ex1):
+    g, ctg = ex1
+    plain = shortest_walk(g, "s", X_SOURCE, "t", X_TARGET, cost_to_go=ctg)
+    with WalkPlanner(g, "t", ctg, SearchOptions(precompute_k_step_table=True)) as planner:
+        table = planner.build_k_step_table()
+        r = planner.solve("s", X_SOURCE, X_TARGET)
+    assert ("b", "c", "b") in table["b"] and ("a", "t") not in table["a"]
+    assert planner.table_solves > 0
+    assert r.walk == plain.walk and r.cost == pytest.approx(plain.cost)
+    assert r.num_solves <= plain.num_solves

@@ -98,6 +98,7 @@ class WalkProgram:
         *,
         target_point: bool,
         terminal_rows: int = 0,
+        free_source: bool = False,
     ) -> None:
         t0 = time.perf_counter()
         self.walk = tuple(walk)
@@ -109,9 +110,13 @@ class WalkProgram:
         b = ConicBuilder()
         self.iy = [b.add_variables(v.dim) for v in verts]
         self.iu = [b.add_variables(e.edge_var_dim) for e in self.edges]
-        # source: y_0 = x_source (parameter)
+        # source: y_0 = x_source (parameter), or y_0 anywhere in its set
+        self.free_source = free_source
         n0 = verts[0].dim
-        b.add_equalities(self.iy[0], np.eye(n0), np.zeros(n0), tag="src")
+        if free_source:
+            _add_set(b, self.iy[0], verts[0].set)
+        else:
+            b.add_equalities(self.iy[0], np.eye(n0), np.zeros(n0), tag="src")
         for i, e in enumerate(self.edges, start=1):
             cols = np.concatenate([self.iy[i - 1], self.iu[i - 1], self.iy[i]])
             if not (i == K and target_point):
@@ -141,7 +146,7 @@ class WalkProgram:
         self.conic = b.build()
         self._head_costs = tuple(v.cost for v in verts[1:])
         self._preparestep_costs_at()
-        self._src_rows = slice(*self.conic.tags["src"][0])
+        self._src_rows = None if free_source else slice(*self.conic.tags["src"][0])
         self._tgt_rows = slice(*self.conic.tags["tgt"][0]) if target_point else None
         if terminal_rows:
             lo, hi = self.conic.tags["J"][0]
@@ -167,7 +172,8 @@ class WalkProgram:
         """
         c = self.conic
         b = c.b.copy()
-        b[self._src_rows] = x_source
+        if self._src_rows is not None:
+            b[self._src_rows] = x_source
         if self.target_point:
             if x_target is None:
                 raise GCSModelError("this program was compiled for a target point")
@@ -271,6 +277,7 @@ def compile_walk(
     edges: Sequence[Edge] | None = None,
     target_point: bool = False,
     terminal_rows: int = 0,
+    free_source: bool = False,
     cache: dict | None = None,
 ) -> tuple[WalkProgram, bool]:
     """Return the compiled program for ``walk`` and whether it came from the cache.
@@ -286,6 +293,8 @@ def compile_walk(
         Compile ``y_K = x_target`` as a parameter (else ``y_K`` lies in the last vertex set).
     terminal_rows : int
         Rows of the terminal factor ``F`` (0 for no terminal term).
+    free_source : bool
+        Leave the first point free in its vertex set (no source parameter).
     cache : dict, optional
         Where compiled programs live; by default a per-graph cache.
     """
@@ -293,7 +302,7 @@ def compile_walk(
     if cache is None:
         cache = _CACHE.setdefault(gcs, {})
     if edges is None:
-        key = (walk, None, target_point, terminal_rows)
+        key = (walk, None, target_point, terminal_rows, free_source)
         prog = cache.get(key)
         if prog is not None:
             return prog, True
@@ -310,11 +319,12 @@ def compile_walk(
                     f"step {i}: override edge ({e.tail!r}, {e.head!r}) does not join "
                     f"{walk[i]!r} -> {walk[i + 1]!r}"
                 )
-        key = (walk, tuple(id(e) for e in edges), target_point, terminal_rows)
+        key = (walk, tuple(id(e) for e in edges), target_point, terminal_rows, free_source)
         prog = cache.get(key)
         if prog is not None and prog.edges == edges:
             return prog, True
-    prog = WalkProgram(gcs, walk, edges, target_point=target_point, terminal_rows=terminal_rows)
+    prog = WalkProgram(gcs, walk, edges, target_point=target_point, terminal_rows=terminal_rows,
+                       free_source=free_source)
     cache[key] = prog
     return prog, False
 

@@ -66,6 +66,10 @@ class SearchOptions:
         Candidate programs cover the whole path from the source (scores are full costs).
     zero_heuristic : bool
         Drop the cost-to-go term (ablation).
+    precompute_k_step_table : bool
+        Solve once, per vertex, which k-step walks are feasible from a free start point; online,
+        candidates outside the table (or inconsistent with the predecessor's table) are skipped
+        without a solve.  Built on the planner's first query and kept.
     run_shortening, cycle_elimination : bool
         Post-processing steps (method.md §7), on by default.
     min_run_length : int
@@ -98,6 +102,7 @@ class SearchOptions:
     same_state_tol: float = 1e-3
     prefix_reoptimization: bool = False
     zero_heuristic: bool = False
+    precompute_k_step_table: bool = False
     run_shortening: bool = True
     min_run_length: int = 4
     cycle_elimination: bool = True
@@ -229,6 +234,9 @@ class WalkPlanner:
         self._executor: Executor = make_executor(gcs, self.options.parallel,
                                                  self.options.n_workers, self._cache)
         self._factor_cache: dict = {}
+        self._table: dict[str, frozenset] | None = None
+        self.table_build_s = 0.0
+        self.table_solves = 0
 
     def close(self) -> None:
         """Shut down the worker pool (if any)."""
@@ -266,6 +274,9 @@ class WalkPlanner:
             raise InfeasibleQueryError(f"source {source!r} is the target vertex")
         ctg = None if opts.zero_heuristic else self.cost_to_go
         factors = self._factors(ctg, x_target)
+        if opts.precompute_k_step_table and self._table is None:
+            self.build_k_step_table()
+            t0 = time.perf_counter()  # offline work: not part of the query's time
         run = _Run(self, x_target, factors, t0 + opts.time_limit)
         lb, certified = None, False
         if self.cost_to_go is not None and source in self._potential_names():
@@ -356,27 +367,65 @@ class WalkPlanner:
                     return False
         return True
 
-    def _candidates(self, node: _Node) -> list[tuple[str, ...]]:
-        """Walks of exactly k edges from the node's vertex (shorter if they reach the target)."""
+    def _k_walks(self, start: str, keep=None) -> list[tuple[str, ...]]:
+        """Walks of exactly k edges from ``start`` (shorter when they reach the target)."""
         k = self.options.lookahead
         out: list[tuple[str, ...]] = []
-        prefix = node.walk[:-1]
-        start = len(node.walk)
-
-        def dfs(seq: tuple[str, ...]) -> None:
-            for w in self.gcs.successors(seq[-1]):
+        stack = [(start,)]
+        while stack:
+            seq = stack.pop()
+            for w in reversed(self.gcs.successors(seq[-1])):
                 if w not in self._reach:
                     continue
                 nxt = (*seq, w)
-                if not self.allowed(prefix + nxt, start):
+                if keep is not None and not keep(nxt):
                     continue
                 if w == self.target or len(nxt) - 1 == k:
                     out.append(nxt)
                 else:
-                    dfs(nxt)
-
-        dfs((node.vertex,))
+                    stack.append(nxt)
+        out.reverse()
         return out
+
+    def _candidates(self, node: _Node) -> list[tuple[str, ...]]:
+        """The node's candidates, filtered by visit caps, prohibited lists and the table."""
+        prefix = node.walk[:-1]
+        start = len(node.walk)
+        out = self._k_walks(node.vertex, lambda seq: self.allowed(prefix + seq, start))
+        if self._table is not None:
+            c = node.vertex
+            ok = self._table.get(c, frozenset())
+            out = [w for w in out if w in ok]
+            if len(node.walk) >= 2:
+                p_ok = self._table.get(node.walk[-2], frozenset())
+                out = [w for w in out
+                       if (node.walk[-2], *w[:-1]) in p_ok or w[-1] == self.target]
+        return out
+
+    def build_k_step_table(self) -> dict[str, frozenset]:
+        """Per vertex, the k-step walks feasible from a free start point (method.md §6.2)."""
+        if self._table is not None:
+            return self._table
+        t0 = time.perf_counter()
+        from .restriction import compile_walk
+
+        table: dict[str, frozenset] = {}
+        settings = self.options.candidate_settings
+        for v in self.gcs.vertex_names:
+            if v == self.target or v not in self._reach:
+                continue
+            walks = self._k_walks(v)
+            feasible = []
+            for w in walks:
+                prog, _ = compile_walk(self.gcs, w, free_source=True, cache=self._cache)
+                sol = prog.solve(None, None, None, settings)
+                self.table_solves += 1
+                if sol.status in Status.OK:
+                    feasible.append(w)
+            table[v] = frozenset(feasible)
+        self._table = table
+        self.table_build_s = time.perf_counter() - t0
+        return table
 
     def _expand(self, run: _Run, node: _Node, x_source) -> list[tuple[float, _Node]]:
         """Solve every candidate of ``node``; return (score, child) in candidate order."""
