@@ -160,10 +160,8 @@ def load_queries(path) -> dict[str, list]:
 
 
 def _query_json(problem: str, q) -> Any:
-    if problem == "iiwa":
+    if hasattr(q, "to_dict"):
         return q.to_dict()
-    if problem == "skill_chaining":
-        return q.to_dict() if hasattr(q, "to_dict") else str(q)
     return np.asarray(q).tolist()
 
 
