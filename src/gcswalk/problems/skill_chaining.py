@@ -665,17 +665,15 @@ def synthesize(gcs: GraphOfConvexSets | None = None, *, cache_path=None, **overr
     CostToGo
         Not certified (the target edges use the surrogate cost 5).
     """
-    from pathlib import Path
-
     from ..costtogo import CostToGo, synthesize_cost_to_go
-    from ..errors import FingerprintMismatchError
+    from ..errors import GCSWalkError
 
     g = skill_chaining_graph() if gcs is None else gcs
-    if cache_path is not None and Path(cache_path).exists():
+    if cache_path is not None:
         try:
             return CostToGo.load(cache_path, g)
-        except (FingerprintMismatchError, OSError, ValueError, KeyError):
-            pass  # stale or unreadable cache: synthesize again
+        except (GCSWalkError, OSError, KeyError):
+            pass  # missing, stale or unreadable cache: synthesize again
     ctg = synthesize_cost_to_go(g, TARGET, push_up=push_up(), terminal=terminal_matrix(),
                                 options=synthesis_options(**overrides))
     if cache_path is not None:
@@ -918,6 +916,7 @@ def run_demo(
     cache_path=None,
     displacement_weight: float = 0.5,
     zero_heuristic: bool = False,
+    lookahead: int | None = None,
     **search_overrides: Any,
 ) -> dict[str, Any]:
     """Synthesize, search, verify and report one skill-chaining query (``gcswalk demo``).
@@ -936,6 +935,8 @@ def run_demo(
         Skill cost factor (0.5 authors, 1 paper).
     zero_heuristic : bool
         Search without the cost-to-go (ablation).
+    lookahead : int, optional
+        Lookahead ``k`` (default 1, problems.md section 4.6).
     **search_overrides
         Passed to :func:`search_options`.
 
@@ -953,6 +954,8 @@ def run_demo(
     t0 = time.perf_counter()
     ctg = synthesize(g, cache_path=cache_path)
     synthesis_wall = time.perf_counter() - t0
+    if lookahead is not None:
+        search_overrides["lookahead"] = lookahead
     opts = search_options(zero_heuristic=zero_heuristic, **search_overrides)
     trial = run_trial(inst, ctg, opts, gcs=g, return_result=True)
     res: WalkResult = trial.pop("result")
