@@ -17,10 +17,20 @@ The graph has four vertices and seven edges (regime B, a fixed target point):
   there is no ``C->tgt`` edge.  Edge costs are zero: every mode visit is charged by its vertex cost.
 
 The source is either the point ``{x0}`` (exactly the instance of problems.md, one graph per
-instance) or, with ``x0=None``, the box of all states ``[-0.3, 0.3] x [-2, 2]``: one graph and one
-lower-bound synthesis then serve every initial state passed as ``x_source``.  The demo uses the
-point form with the source pushed up at the query point, which gives the tightest bound for that
-query; the synthesis is a tiny SDP, so rebuilding per instance costs milliseconds.
+instance) or, with ``x0=None`` (the default of the demo and the benchmarks), the box of all
+states ``[-0.3, 0.3] x [-2, 2]``, with the initial state passed as the query's ``x_source``.  The
+box form is used because one graph and one lower-bound synthesis (about 0.05 s) then serve every
+initial state, as in the paper's offline/online split, and its SDP solves to full accuracy; only
+the source potential differs (at ``(0, 1.5)`` the bound is 11.4 with the box and 13.3 with a
+point source pushed up at the query point), and the search is guided by ``J_N`` and ``J_C``,
+which are the same either way.
+
+Search settings: greedy lookahead ``k = 2`` **with prefix re-optimization** (method.md 6.6) and
+a large subpath-expansion limit.  Without prefix re-optimization the greedy search commits the
+torque of every visit when it creates the child; the quadratic bounds are too weak to foresee
+the bounce off the wall, the committed controls drive the pendulum into states from which it
+cannot be stopped, and every query ends infeasible.  The limit must exceed the ~40 pops of the
+``N-N-N`` tag a 45-step walk needs (the default 10 cuts it).
 """
 
 from __future__ import annotations
@@ -42,11 +52,14 @@ __all__ = [
     "PendulumParams",
     "build_pendulum_graph",
     "mode_matrices",
+    "mode_sequence",
     "plot_phase_plane",
     "random_initial_states",
     "run_demo",
     "search_options",
+    "solve_query",
     "synthesis_options",
+    "synthesize",
 ]
 
 #: The representative initial state of problems.md section 2.3.
@@ -192,8 +205,16 @@ def synthesis_options():
     return SynthesisOptions(products="all", potential_type="psd", potential_degree=2)
 
 
+def synthesize(gcs: GraphOfConvexSets, options=None):
+    """Lower bounds for ``gcs`` (target ``tgt``), pushed up uniformly over every vertex."""
+    from ..costtogo import synthesize_cost_to_go
+
+    return synthesize_cost_to_go(gcs, "tgt", push_up="all_vertices",
+                                 options=options if options is not None else synthesis_options())
+
+
 def search_options(**overrides):
-    """Search settings for the pendulum: greedy lookahead k = 2 with backtracking.
+    """Search settings: greedy k = 2 with backtracking and prefix re-optimization.
 
     Parameters
     ----------
@@ -202,9 +223,19 @@ def search_options(**overrides):
     """
     from ..search import SearchOptions
 
-    kw = {"driver": "greedy", "lookahead": 2, "max_expansions": 1000}
+    kw = {"driver": "greedy", "lookahead": 2, "max_expansions": 1000,
+          "prefix_reoptimization": True, "subpath_expansion_limit": 1000}
     kw.update(overrides)
     return SearchOptions(**kw)
+
+
+def solve_query(gcs: GraphOfConvexSets, x0, ctg=None, options=None) -> WalkResult:
+    """One regulation query from ``x0`` (in ``src``) to the origin (``tgt``)."""
+    from ..search import shortest_walk
+
+    return shortest_walk(gcs, "src", np.asarray(x0, dtype=float), "tgt", np.zeros(2),
+                         cost_to_go=ctg,
+                         options=options if options is not None else search_options())
 
 
 def mode_sequence(result: WalkResult) -> list[str]:
@@ -243,7 +274,7 @@ def plot_phase_plane(result: WalkResult, path, params: PendulumParams = Pendulum
     ax.scatter(*pts[-1], marker="*", s=120, color="gold", edgecolor="k", label="target", zorder=3)
     ax.set_xlabel("θ (rad)")
     ax.set_ylabel("θ̇ (rad/s)")
-    ax.set_title(f"Pendulum with a soft wall: {len(modes) - 1} steps, cost {result.cost:.3f}")
+    ax.set_title(f"Pendulum with a soft wall: {len(modes) - 1} edges, cost {result.cost:.3f}")
     ax.legend(loc="best", fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()
@@ -266,29 +297,29 @@ def run_demo(seed: int | None = None, plot=None, **kw) -> dict:
     plot : str or path-like, optional
         Write the phase-plane plot there.
     **kw
-        ``x0`` (an explicit initial state) or search option overrides (e.g. ``lookahead=1``).
+        ``x0`` (an explicit initial state), ``point_source`` (True: the graph with the source
+        point ``{x0}`` and a per-instance synthesis; default False: the shared box source), or
+        search option overrides (e.g. ``lookahead=1``).
 
     Returns
     -------
     dict
         JSON-ready summary: problem, graph size, status, walk, cost, lower bound, verification,
-        timings, number of solves, mode counts and the final state.
+        timings, number of solves, step and contact counts and the final state.
     """
-    from ..costtogo import synthesize_cost_to_go
-    from ..search import shortest_walk
     from ..verify import verify_walk
 
     x0 = kw.pop("x0", None)
+    point_source = bool(kw.pop("point_source", False))
     if x0 is None:
         x0 = DEFAULT_X0 if seed is None else random_initial_states(1, seed)[0]
     x0 = np.asarray(x0, dtype=float)
     t0 = time.perf_counter()
-    gcs = build_pendulum_graph(x0)
-    ctg = synthesize_cost_to_go(gcs, "tgt", push_up="all_vertices", options=synthesis_options())
+    gcs = build_pendulum_graph(x0 if point_source else None)
+    ctg = synthesize(gcs)
     synthesis_s = time.perf_counter() - t0
-    res = shortest_walk(gcs, "src", x0, "tgt", np.zeros(2), cost_to_go=ctg,
-                        options=search_options(**kw))
-    ver = verify_walk(gcs, res) if res.success else None
+    res = solve_query(gcs, x0, ctg, search_options(**kw))
+    ver = verify_walk(gcs, res, x_source=x0) if res.success else None
     if plot is not None and res.success:
         plot_phase_plane(res, plot)
     modes = mode_sequence(res)
@@ -296,6 +327,7 @@ def run_demo(seed: int | None = None, plot=None, **kw) -> dict:
     return {
         "problem": "pendulum",
         "x0": x0.tolist(),
+        "source": "point" if point_source else "box",
         "graph": {"vertices": len(gcs.vertices), "edges": len(gcs.edges)},
         "status": res.status,
         "walk": list(res.walk),
@@ -310,8 +342,9 @@ def run_demo(seed: int | None = None, plot=None, **kw) -> dict:
             "synthesis_s": synthesis_s,
         },
         "num_solves": res.num_solves,
+        "expansions": res.stats.expansions,
         "steps": len(modes),
         "contact_steps": modes.count("C"),
         "final_state": (np.asarray(res.trajectory[-1]).tolist() if res.trajectory else None),
-        "certified": bool(getattr(ctg, "certified", False)),
+        "synthesis_status": getattr(ctg, "status", None),
     }
