@@ -358,12 +358,31 @@ def test_surrogate_cost_is_not_certified():
     assert not check_bellman(g2, ctg, use_surrogate=False).passed
 
 
-def test_regularization_flags_uncertified():
+@pytest.mark.parametrize(("eps", "factor"), [(1e-6, 0.999996), (1e-3, 0.996016)])
+def test_regularization_keeps_the_bound_certified(eps, factor):
     g = example1()
     ctg = synthesize_cost_to_go(g, "t", push_up=PushUp.dirac("s", [0, 0]),
-                                options=SynthesisOptions(regularization=1e-3))
-    assert not ctg.certified
-    assert ctg.evaluate("s", [0, 0]) == pytest.approx(28.068, abs=0.05)
+                                options=SynthesisOptions(regularization=eps))
+    # alpha = min_e 1 / (1 + eps R_e / l_e) is attained on a -> a: l_e >= 1 and the
+    # regularizer is at most R_e = 2 + 2 on the box a x a (centre (3, 0), half-widths 1)
+    assert ctg.certified and ctg.regularization_shrink == pytest.approx(1 / (1 + 4 * eps))
+    assert ctg.regularization_shrink == pytest.approx(factor, abs=1e-6)
+    assert "shrunk" in ctg.message
+    lb = ctg.evaluate("s", [0, 0])
+    assert 0.99 * 28.068 < lb <= 28.068 + 1e-6
+    assert check_bellman(g, ctg).passed
+
+
+def test_regularization_rescues_forced_zero_directions():
+    # no products and a self-loop force Q_D = 0: no strictly feasible point (design.md)
+    g = one_set_graph(Box([1, 1], [3, 3]), (2.0, 2.0))
+    ctg = synthesize_cost_to_go(g, "t", options=SynthesisOptions(products="none",
+                                                                 regularization=1e-4))
+    assert ctg.status == "solved" and ctg.certified
+    # the regularizer adds separate PD terms in x_u and x_v (the method.md 11.1 exception), so
+    # J may gain some shape; it stays below the true average cost-to-go E[1 + ||x - c||^2]
+    assert 1.0 - 1e-3 <= ctg.objective <= 1.0 + 2 / 3
+    assert check_bellman(g, ctg).passed
 
 
 def test_lower_dimensional_vertex_uses_affine_hull():
@@ -479,7 +498,8 @@ def test_solver_failure_names_status():
 
 @pytest.mark.parametrize("kw", [{"mode": "dfs"}, {"potential_degree": 3}, {"basis": "x"},
                                 {"products": "some"}, {"moments": "mvie"}, {"num_samples": 5},
-                                {"regularization": -1.0}, {"goal_conditioned": 1}])
+                                {"regularization": -1.0}, {"goal_conditioned": 1},
+                                {"linear_solver": "mkl"}])
 def test_options_validated(kw):
     with pytest.raises(GCSModelError):
         SynthesisOptions(**kw)
@@ -525,6 +545,21 @@ def test_uniform_moments_exact_rules():
     np.testing.assert_allclose(S, [[1 / 3, 1], [1, 4]])
     m, S = uniform_moments(HPolytope.from_box([0, 0, 0], [1, 2, 3]))
     np.testing.assert_allclose(S - np.outer(m, m), np.diag([1, 4, 9]) / 12, atol=1e-12)
+
+
+def test_uniform_moments_of_decoupled_polytopes_are_exact():
+    T = HPolytope.from_vertices([[0, 0], [1, 0], [0, 1]])
+    A = np.zeros((T.A.shape[0] + 4, 4))
+    A[: T.A.shape[0], :2] = T.A
+    A[T.A.shape[0] :, 2:] = np.vstack([np.eye(2), -np.eye(2)])
+    P = HPolytope(A, np.concatenate([T.b, [1, 1, 0, 0]]))  # triangle x unit square in R^4
+    m, S = uniform_moments(P)
+    np.testing.assert_allclose(m, [1 / 3, 1 / 3, 0.5, 0.5], atol=1e-12)
+    np.testing.assert_allclose(S[:2, :2], [[1 / 6, 1 / 12], [1 / 12, 1 / 6]], atol=1e-12)
+    np.testing.assert_allclose(S[2:, 2:], [[1 / 3, 1 / 4], [1 / 4, 1 / 3]], atol=1e-12)
+    np.testing.assert_allclose(S[:2, 2:], np.full((2, 2), 1 / 6), atol=1e-12)
+    m, S = uniform_moments(HPolytope.from_box(np.zeros(6), np.arange(1.0, 7.0)))
+    np.testing.assert_allclose(np.diag(S) - m**2, np.arange(1.0, 7.0) ** 2 / 12, atol=1e-12)
 
 
 def test_uniform_moments_sampling_is_close_and_seeded():

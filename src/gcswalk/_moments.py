@@ -22,13 +22,100 @@ from collections import OrderedDict
 import numpy as np
 
 from .errors import GCSModelError
-from .sets import Box, CartesianProduct, ConvexSet, Ellipsoid, HPolytope, Intersection
+from .sets import Box, CartesianProduct, ConvexSet, Ellipsoid, Intersection
 
-__all__ = ["affine_hull", "hit_and_run", "uniform_moments"]
+__all__ = ["RowSet", "affine_hull", "hit_and_run", "uniform_moments"]
 
 _MAX_SIMPLICES = 10_000
 _CACHE: OrderedDict = OrderedDict()
 _CACHE_SIZE = 512
+
+
+class RowSet(ConvexSet):
+    """A convex set given directly by its rows (linear, equality, ellipsoid)."""
+
+    def __init__(self, dim: int, A, b, C, d, ellipsoids=()) -> None:
+        self.dim = int(dim)
+        self._A = np.asarray(A, dtype=float).reshape(-1, self.dim)
+        self._b = np.asarray(b, dtype=float).reshape(-1)
+        self._C = np.asarray(C, dtype=float).reshape(-1, self.dim)
+        self._d = np.asarray(d, dtype=float).reshape(-1)
+        self._e = tuple(ellipsoids)
+
+    def linear_rows(self):
+        return self._A, self._b
+
+    def equality_rows(self):
+        return self._C, self._d
+
+    def ellipsoid_rows(self):
+        return self._e
+
+
+def _components(S: ConvexSet) -> list[np.ndarray] | None:
+    """Coordinate blocks that no row couples (the set is their Cartesian product), or None."""
+    n = S.dim
+    A, _ = S.linear_rows()
+    C, _ = S.equality_rows()
+    supports = [np.flatnonzero(r) for r in np.vstack([A, C]) if np.any(r)]
+    supports += [np.flatnonzero(np.any(E != 0, axis=0)) for E, _ in S.ellipsoid_rows()]
+    parent = np.arange(n)
+
+    def find(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    for sup in supports:
+        r0 = find(int(sup[0])) if sup.size else None
+        for j in sup[1:]:
+            rj = find(int(j))
+            if rj != r0:
+                parent[rj] = r0
+    roots = np.array([find(i) for i in range(n)])
+    comps = [np.flatnonzero(roots == r) for r in np.unique(roots)]
+    return comps if len(comps) > 1 else None
+
+
+def _restrict_rows(S: ConvexSet, idx: np.ndarray) -> RowSet:
+    """The factor of a decoupled set on the coordinates ``idx``."""
+    A, b = S.linear_rows()
+    C, d = S.equality_rows()
+    rest = np.setdiff1d(np.arange(S.dim), idx)
+    ka = np.all(A[:, rest] == 0, axis=1) & np.any(A[:, idx] != 0, axis=1)
+    kc = np.all(C[:, rest] == 0, axis=1) & np.any(C[:, idx] != 0, axis=1)
+    ells = [(E[:, idx], c[idx]) for E, c in S.ellipsoid_rows()
+            if np.all(E[:, rest] == 0) and np.any(E[:, idx] != 0)]
+    return RowSet(idx.size, A[ka][:, idx], b[ka], C[kc][:, idx], d[kc], ells)
+
+
+def _axis_box(S: ConvexSet) -> tuple[np.ndarray, np.ndarray] | None:
+    """``(lo, hi)`` when ``S`` is a box written with axis-aligned rows only."""
+    if S.ellipsoid_rows():
+        return None
+    A, b = S.linear_rows()
+    C, d = S.equality_rows()
+    n = S.dim
+    lo, hi = np.full(n, -np.inf), np.full(n, np.inf)
+    for M, v, eq in ((A, b, False), (C, d, True)):
+        for r, bi in zip(M, v):
+            nz = np.flatnonzero(r)
+            if nz.size == 0:
+                continue
+            if nz.size != 1:
+                return None
+            j, a = int(nz[0]), r[nz[0]]
+            val = bi / a
+            if eq:
+                lo[j], hi[j] = max(lo[j], val), min(hi[j], val)
+            elif a > 0:
+                hi[j] = min(hi[j], val)
+            else:
+                lo[j] = max(lo[j], val)
+    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(lo <= hi + 1e-12)):
+        return None
+    return lo, np.maximum(hi, lo)
 
 
 def affine_hull(C: np.ndarray, d: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray] | None:
@@ -56,7 +143,7 @@ def hit_and_run(
     seed: int = 0,
     burn_in: int = 200,
     thin: int = 20,
-    chains: int = 100,
+    chains: int = 1000,
 ) -> np.ndarray:
     """Approximately uniform samples of ``{y : A y <= b, ||E_k y + f_k|| <= 1}`` by hit-and-run.
 
@@ -248,10 +335,28 @@ def _compute(S: ConvexSet, method: str, num_samples: int, seed: int):
         return _compute(S.ellipsoids[0], method, num_samples, seed)
     if isinstance(S, Intersection) and not S.ellipsoids:
         return _compute(S.polytope, method, num_samples, seed)
-    if method == "uniform_exact" and not S.ellipsoid_rows():
+    box = _axis_box(S)
+    if box is not None:
+        return _compute(Box(*box), method, num_samples, seed)
+    comps = _components(S)
+    if comps is not None:  # independent coordinate blocks: a Cartesian product
+        m = np.zeros(S.dim)
+        parts = []
+        for i, idx in enumerate(comps):
+            mi, Si = _compute(_restrict_rows(S, idx), method, num_samples, seed + i)
+            m[idx] = mi
+            parts.append((idx, Si))
+        Sm = np.outer(m, m)
+        for idx, Si in parts:
+            Sm[np.ix_(idx, idx)] = Si
+        return m, Sm
+    if not S.ellipsoid_rows():
         return _polytope(S, method, num_samples, seed)
-    if isinstance(S, HPolytope) or not S.ellipsoid_rows():
-        return _polytope(S, "sampling", num_samples, seed)
+    ells = S.ellipsoid_rows()
+    only_ellipsoid = len(ells) == 1 and not S.linear_rows()[0].shape[0] and (
+        not S.equality_rows()[0].shape[0])
+    if only_ellipsoid and ells[0][0].shape == (S.dim, S.dim):
+        return _compute(Ellipsoid(*ells[0]), method, num_samples, seed)
     return _sampled(S, num_samples, seed)
 
 

@@ -231,7 +231,8 @@ class _Raw:
             M[:, 0] -= k
             self.H.append(M)
 
-    def finish(self, maps: dict[str, np.ndarray], C0: np.ndarray) -> Lift:
+    def finish(self, maps: dict[str, np.ndarray], C0: np.ndarray,
+               sym: dict[str, np.ndarray] | None = None) -> Lift:
         """Null-space step, row cleaning; returns the lift in the reduced basis."""
         D = self.D
         H = np.vstack(self.H) if self.H else np.zeros((0, D))
@@ -249,6 +250,8 @@ class _Raw:
         side = np.concatenate(self.side) if self.side else np.zeros(0, dtype=int)
         lift = Lift(dim=K.shape[1])
         lift.maps = {k: v @ K for k, v in maps.items()}
+        for k, v in (sym or {}).items():
+            lift.maps[k] = _sym(K.T @ v @ K)
         lift.C0 = _sym(K.T @ C0 @ K)
         # linear rows: drop constants (checking their sign), normalize, deduplicate
         if W.shape[0]:
@@ -307,10 +310,15 @@ def edge_lift(
     e: Edge,
     reg: Regime,
     rows: RowCache,
-    regularization: float = 0.0,
     centers: dict[str, np.ndarray] | None = None,
 ) -> Lift:
-    """The lift of the relaxed Bellman certificate of edge ``e`` (method.md sections 3.1-3.3)."""
+    """The lift of the relaxed Bellman certificate of edge ``e`` (method.md sections 3.1-3.3).
+
+    ``maps["cost"]`` is the cost part of the residual alone (edge or surrogate cost plus head
+    vertex cost) and, when ``centers`` are given, ``maps["reg"]`` the regularizer
+    ``||x_u - c_u||^2 + ||x_v - c_v||^2``; both are symmetric matrices over the basis, stored
+    among the maps so that they get the same null-space transform.
+    """
     U = gcs.vertex(e.tail).set
     V = gcs.vertex(e.head).set
     into_t = e.head == reg.target
@@ -372,19 +380,19 @@ def edge_lift(
     Cv = quad_matrix(gcs.vertex(e.head).cost, n_v)
     Ew = np.vstack([one, Xv])
     C0 += Ew.T @ Cv @ Ew
-    if regularization > 0:  # eps * (||x_u - c_u||^2 + ||x_v - c_v||^2), centres c
-        cu = centers[e.tail] if centers else np.zeros(n_u)
-        cv = centers[e.head] if centers else np.zeros(n_v)
+    sym = {"cost": C0.copy()}
+    if centers is not None:  # ||x_u - c_u||^2 + ||x_v - c_v||^2 with centres c
         Du = Xu.copy()
-        Du[:, 0] -= cu
+        Du[:, 0] -= centers[e.tail]
         Dv = Xv.copy()
-        Dv[:, 0] -= cv
-        C0 += regularization * (Du.T @ Du + Dv.T @ Dv)
+        Dv[:, 0] -= centers[e.head]
+        sym["reg"] = Du.T @ Du + Dv.T @ Dv
     Eu = np.vstack([one, Xu, Xt]) if goal else np.vstack([one, Xu])
     Ev = np.vstack([one, Xv, Xt]) if goal else np.vstack([one, Xv])
     if into_t:
         C0 += Ev.T @ reg.terminal @ Ev
-    return R.finish({"u": Eu, "v": Ev}, C0)
+    lift = R.finish({"u": Eu, "v": Ev}, C0, sym)
+    return lift
 
 
 def vertex_lift(gcs: GraphOfConvexSets, name: str, reg: Regime, rows: RowCache) -> Lift:
@@ -432,6 +440,40 @@ def lift_is_empty(lift: Lift) -> bool:
     s = SolverSettings(1e-7, 1e-7, 1e-8, 1e-9, 1e-9, 200).to_clarabel()
     sol = clarabel.DefaultSolver(sp.csc_matrix((m, m)), np.zeros(m), A, b, cones, s).solve()
     return map_status(sol.status) == "infeasible"
+
+
+def lift_min_quadratic(lift: Lift, C: np.ndarray) -> float:
+    """Lower bound on ``min xi^T C xi`` over the lift's set (``C`` convex on ``y``; Clarabel QP).
+
+    Returns ``-inf`` when the solve fails (so callers treat the minimum as unknown).
+    """
+    m = lift.dim - 1
+    c0, qv, Q = C[0, 0], C[0, 1:], C[1:, 1:]
+    if m == 0:
+        return float(c0)
+    W = lift.W
+    blocks_A, blocks_b, cones = [], [], []
+    if W.shape[0]:
+        blocks_A.append(-W[:, 1:])
+        blocks_b.append(W[:, 0])
+        cones.append(clarabel.NonnegativeConeT(W.shape[0]))
+    for Ea in lift.ell:
+        blocks_A.append(np.vstack([np.zeros((1, m)), -Ea[:, 1:]]))
+        blocks_b.append(np.concatenate([[1.0], Ea[:, 0]]))
+        cones.append(clarabel.SecondOrderConeT(Ea.shape[0] + 1))
+    if not cones:
+        return -np.inf
+    A = sp.csc_matrix(np.vstack(blocks_A))
+    b = np.concatenate(blocks_b)
+    lam = np.linalg.eigvalsh(Q)
+    Qp = Q - min(lam.min(), 0.0) * np.eye(m)  # clip rounding below zero
+    P = sp.triu(sp.csc_matrix(2.0 * Qp), format="csc")
+    s = SolverSettings(1e-9, 1e-9, 1e-9, 1e-9, 1e-9, 200).to_clarabel()
+    sol = clarabel.DefaultSolver(P, 2.0 * qv, A, b, cones, s).solve()
+    if map_status(sol.status) != "solved":
+        return -np.inf
+    val = float(sol.obj_val) + float(c0)
+    return val - 1e-7 * (1.0 + abs(val))
 
 
 # ---------------------------------------------------------------------------------- assembly

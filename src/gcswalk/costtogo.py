@@ -8,7 +8,7 @@ every edge ``e = (u, v)`` the relaxed Bellman residual
 holds on the edge's feasible set, certified by one LMI per edge over the full basis ``[1; z]``
 (S-procedure with linear rows, their pairwise products and one multiplier per ellipsoid row).
 Telescoping the residuals along any walk shows that ``J_s(x_s)`` is a lower bound on the cost of
-every walk from ``x_s`` to the target (unless a surrogate cost or a regularization was used;
+every walk from ``x_s`` to the target (unless a surrogate cost or SPP penalties were used;
 then ``certified`` is False).  The objective pushes up the expected potentials under exact
 moments of chosen distributions.
 
@@ -103,16 +103,23 @@ class SynthesisOptions:
     progress : bool
         Print one progress line per stage (sizes, elapsed seconds) to stderr.
     regularization : float
-        If > 0, adds ``regularization * (||x_u - c_u||^2 + ||x_v - c_v||^2)`` (``c`` the
-        Chebyshev centres) to every edge cost *in the SDP only*.  This restores strict
-        feasibility when potentials are forced to zero in some directions (design.md), but the
-        result is then a bound for the regularized costs: ``certified`` is False.  Use
-        :func:`check_bellman` to measure the effect.  Default 0.
+        ``eps >= 0``.  If > 0, the SDP adds ``eps * (||x_u - c_u||^2 + ||x_v - c_v||^2)``
+        (``c`` the Chebyshev centres) to the cost of every edge whose minimum cost ``l_e``
+        (edge plus head vertex cost over the edge set, one QP) is positive, which restores
+        strict feasibility when potentials are forced to zero in some directions (design.md).
+        The solution is then shrunk by ``alpha = min_e 1 / (1 + eps R_e / l_e)`` (``R_e``
+        bounds the added term on the edge set), which makes it satisfy the *unregularized*
+        Bellman inequalities again, so the bound stays certified; it is weaker by at most the
+        factor ``alpha`` (reported in ``CostToGo.message``).  Default 0.
     solver : {"clarabel", "scs"}
         SDP solver; ``"scs"`` needs the optional ``scs`` package.
     nonnegative_on_set : bool
         For ``potential_type="convex"``: also certify ``J_v >= 0`` on ``X_v`` (``x X_t``).
         Degree-1 potentials always get this certificate.
+    linear_solver : {"qdldl", "faer", "auto"}
+        Clarabel's sparse LDL backend.  ``"qdldl"`` (default, single-threaded) was about twice
+        as fast as the multithreaded ``"faer"`` on the shared 2-core machine the benchmarks ran
+        on; ``"auto"`` keeps Clarabel's own default.
     """
 
     mode: str = "swp"
@@ -129,6 +136,7 @@ class SynthesisOptions:
     regularization: float = 0.0
     solver: str = "clarabel"
     nonnegative_on_set: bool = True
+    linear_solver: str = "qdldl"
 
     def __post_init__(self) -> None:
         def choice(name: str, allowed: tuple) -> None:
@@ -142,6 +150,7 @@ class SynthesisOptions:
         choice("products", ("all", "left_right", "none"))
         choice("moments", ("uniform_exact", "sampling"))
         choice("solver", ("clarabel", "scs"))
+        choice("linear_solver", ("qdldl", "faer", "auto"))
         if self.potential_degree not in (0, 1, 2) or isinstance(self.potential_degree, bool):
             raise GCSModelError(
                 "SynthesisOptions.potential_degree must be 0, 1 or 2, got "
@@ -298,8 +307,7 @@ class CostToGo:
     objective : float
         Optimal push-up objective ``sum w E[J_v]``.
     certified : bool
-        True when ``J`` is a certified lower bound (no surrogate costs, no regularization, SWP
-        mode).
+        True when ``J`` is a certified lower bound (no surrogate costs, SWP mode).
     fingerprint : str
         :meth:`GraphOfConvexSets.fingerprint` of the graph it was synthesized for.
     pruned : tuple of str
@@ -309,6 +317,11 @@ class CostToGo:
     target_point : numpy.ndarray or None
         ``x_t`` in regime B.
     message : str
+    vertex_dims : Mapping[str, int]
+        Dimension of every vertex of the graph.
+    regularization_shrink : float
+        The factor ``alpha`` the potentials were multiplied by after a regularized solve
+        (``SynthesisOptions.regularization``); 1 without regularization.
     """
 
     potentials: Mapping[str, np.ndarray]
@@ -329,6 +342,7 @@ class CostToGo:
     target_point: np.ndarray | None = None
     message: str = ""
     vertex_dims: Mapping[str, int] = field(default_factory=dict)
+    regularization_shrink: float = 1.0
 
     # ----------------------------------------------------------------------------- queries
     @property
@@ -461,6 +475,7 @@ class CostToGo:
             "pruned": list(self.pruned),
             "dropped_edges": [list(e) for e in self.dropped_edges],
             "message": self.message,
+            "regularization_shrink": self.regularization_shrink,
         }
         js.write_text(json.dumps(meta, indent=1))
         return npz, js
@@ -514,6 +529,7 @@ class CostToGo:
             target_point=tp,
             message=meta.get("message", ""),
             vertex_dims=MappingProxyType({k: int(v) for k, v in meta["vertex_dims"].items()}),
+            regularization_shrink=float(meta.get("regularization_shrink", 1.0)),
         )
 
 
@@ -747,17 +763,17 @@ def synthesize_cost_to_go(
     # ---- pre-processing: lifts, empty edges, pruning
     lifts: dict[tuple[str, str], _sdp.Lift] = {}
     dropped: list[tuple[str, str]] = []
-    centers: dict[str, np.ndarray] = {}
+    eps = float(opts.regularization)
+    centers = {v.name: v.set.chebyshev_center()[0] for v in gcs.vertices} if eps > 0 else None
     for e in gcs.edges:
-        if opts.regularization > 0:
-            for v in (e.tail, e.head):
-                if v not in centers:
-                    centers[v] = gcs.vertex(v).set.chebyshev_center()[0]
-        lift = _sdp.edge_lift(gcs, e, regime, rows, opts.regularization, centers)
+        lift = _sdp.edge_lift(gcs, e, regime, rows, centers)
         if _sdp.lift_is_empty(lift):
             dropped.append(e.key)
             continue
         lifts[e.key] = lift
+    shrink = 1.0
+    if eps > 0:
+        shrink = _regularize(gcs, lifts, eps, centers)
     reach = {target}
     pred: dict[str, list[str]] = {}
     for u, v in lifts:
@@ -867,11 +883,12 @@ def synthesize_cost_to_go(
               f"certificates, {sizes.num_psd_blocks} PSD blocks (max {sizes.max_psd_dim}), "
               f"{nmult} multipliers, {asm.n} variables, {A.shape[0]} rows")
     # ---- solve (retry once with loosened gaps)
-    status, x, solve_time, obj = _solve(P, q, A, b, cones, opts.settings)
+    status, x, solve_time, obj = _solve(P, q, A, b, cones, opts.settings, opts.linear_solver)
     attempts = [status]
     if status not in Status.OK:
         _progress(opts, t0, f"solver status {status}; retrying with loosened gap tolerances")
-        status, x, st2, obj = _solve(P, q, A, b, cones, opts.settings.loosened())
+        status, x, st2, obj = _solve(P, q, A, b, cones, opts.settings.loosened(),
+                                     opts.linear_solver)
         solve_time += st2
         attempts.append(status)
     _progress(opts, t0, f"solved: status {status}, solver time {solve_time:.2f} s")
@@ -880,7 +897,8 @@ def synthesize_cost_to_go(
             Status.INFEASIBLE: "no certificate of the chosen form exists (e.g. basis="
             "'homogeneous' with sets away from the origin)",
             Status.UNBOUNDED: "a pushed-up potential is unbounded",
-        }.get(status, "try SynthesisOptions(regularization=1e-6) or looser settings")
+        }.get(status, "potentials forced to zero in some directions leave no strictly "
+              "feasible point; try SynthesisOptions(regularization=1e-4)")
         raise SynthesisError(
             f"cost-to-go SDP failed with status {status!r} "
             f"(attempts: {', '.join(attempts)}): {hint}"
@@ -888,22 +906,22 @@ def synthesize_cost_to_go(
     if status == Status.SOLVED_INACCURATE:
         warnings.warn("cost-to-go SDP solved inaccurately (Clarabel AlmostSolved); check the "
                       "bound with check_bellman", stacklevel=2)
-    # ---- read back
+    # ---- read back (scaled by the regularization shrink factor, 1 without regularization)
     pots: dict[str, np.ndarray] = {}
     for v in kept:
         L, cols, pi, pj, p = pot[v]
         Ph = np.zeros((p, p))
         Ph[pi, pj] = x[cols]
         Ph[pj, pi] = x[cols]
-        Pf = L.T @ Ph @ L
+        Pf = shrink * (L.T @ Ph @ L)
         pots[v] = _frozen(0.5 * (Pf + Pf.T))
     surrogate = [e.key for e in used_edges if e.surrogate_cost is not None]
-    certified = not surrogate and opts.regularization == 0 and opts.mode == "swp"
+    certified = not surrogate and opts.mode == "swp"
     msg = []
     if surrogate:
         msg.append(f"surrogate costs on {len(surrogate)} edges: J is NOT a certified lower bound")
-    if opts.regularization > 0:
-        msg.append(f"regularization {opts.regularization:g}: J is NOT a certified lower bound")
+    if eps > 0:
+        msg.append(f"regularization {eps:g}: potentials shrunk by the factor {shrink:.9f}")
     if opts.mode == "spp":
         msg.append("SPP penalties: J is NOT a lower bound on walk costs")
     if status == Status.SOLVED_INACCURATE:
@@ -921,7 +939,7 @@ def synthesize_cost_to_go(
         build_time=build_time,
         solve_time=solve_time,
         status=status,
-        objective=-obj,
+        objective=-obj * shrink,
         certified=certified,
         fingerprint=gcs.fingerprint(),
         pruned=pruned,
@@ -929,6 +947,7 @@ def synthesize_cost_to_go(
         target_point=_frozen(_sdp.point_of(Xt)) if rname == "B" else None,
         message="; ".join(msg),
         vertex_dims=MappingProxyType({v.name: v.dim for v in gcs.vertices}),
+        regularization_shrink=shrink,
     )
 
 
@@ -948,9 +967,35 @@ def _spp_penalties(asm: _sdp.Assembler, used_edges: list[Edge], kept: list[str],
     return vertex, pair
 
 
-def _solve(P, q, A, b, cones, settings: SolverSettings):
+def _regularize(gcs: GraphOfConvexSets, lifts: dict, eps: float, centers: dict) -> float:
+    """Add ``eps * reg_e`` to the residual of every edge with a positive minimum cost.
+
+    Returns the shrink factor ``alpha = min_e 1 / (1 + eps R_e / l_e)`` over those edges, where
+    ``l_e > 0`` is a lower bound on ``l_e + l_v`` over the edge set (one QP) and ``R_e`` an upper
+    bound on ``reg_e = ||x_u - c_u||^2 + ||x_v - c_v||^2`` there (from bounding boxes).  If
+    ``r_e + eps reg_e >= 0`` then ``alpha J`` satisfies ``r_e >= 0`` exactly:
+    ``l + l_v + alpha (J_v - J_u) >= (1 - alpha)(l + l_v) - alpha eps reg_e >= 0``.
+    """
+    alpha = 1.0
+    radius: dict[str, float] = {}
+    for v, c in centers.items():
+        lo, hi = gcs.vertex(v).set.bounding_box()
+        radius[v] = float(np.sum(np.maximum(hi - c, c - lo) ** 2))
+    for (u, v), lift in lifts.items():
+        ell = _sdp.lift_min_quadratic(lift, lift.maps["cost"])
+        if not ell > 1e-9:
+            continue  # zero-cost edges keep their exact certificate
+        lift.C0 = lift.C0 + eps * lift.maps["reg"]
+        alpha = min(alpha, 1.0 / (1.0 + eps * (radius[u] + radius[v]) / ell))
+    return alpha
+
+
+def _solve(P, q, A, b, cones, settings: SolverSettings, linear_solver: str = "qdldl"):
     t = time.perf_counter()
-    solver = clarabel.DefaultSolver(P, q, A, b, cones, settings.to_clarabel())
+    s = settings.to_clarabel()
+    if linear_solver != "auto":
+        s.direct_solve_method = linear_solver
+    solver = clarabel.DefaultSolver(P, q, A, b, cones, s)
     sol = solver.solve()
     wall = time.perf_counter() - t
     status = map_status(sol.status)
