@@ -115,6 +115,9 @@ def bench_figure(figure: str, args) -> dict[str, Any]:
     synth_wall = time.perf_counter() - t0
     starts = fs.random_starts(args.trials, args.seed, figure)
     opts = fs.search_options(time_limit=args.time_limit)
+    t1 = time.perf_counter()
+    fs.make_planner(g, ctg, opts)  # offline k-step table, reused by every query
+    table_wall = time.perf_counter() - t1
     recs = run_swp(figure, starts, ctg, opts, verbose=args.verbose)
     rep: dict[str, Any] = {
         "figure": figure,
@@ -123,6 +126,7 @@ def bench_figure(figure: str, args) -> dict[str, Any]:
                       "build_s": getattr(ctg, "build_time", None),
                       "solve_s": getattr(ctg, "solve_time", None),
                       "certified": bool(getattr(ctg, "certified", False))},
+        "k_step_table_s": table_wall,
         "paper": PAPER[figure],
         "swp": {"summary": summarize(recs), "trials": recs},
     }

@@ -228,22 +228,53 @@ def test_failed_result_fails_the_check():
 _HAVE_SYNTHESIS = importlib.util.find_spec("gcswalk.costtogo") is not None
 
 
+@pytest.fixture(scope="module")
+def synthesized():
+    from gcswalk.problems.footstep import synthesize
+
+    out = {}
+
+    def get(figure):
+        if figure not in out:
+            g = build_footstep_graph(figure)
+            out[figure] = (g, synthesize(g))
+        return out[figure]
+
+    return get
+
+
 @pytest.mark.slow
 @pytest.mark.skipif(not _HAVE_SYNTHESIS, reason="gcswalk.costtogo not available yet")
 @pytest.mark.parametrize("figure", ["a", "b"])
-def test_search_queries(figure):
-    from gcswalk.problems.footstep import search_options, solve_query, synthesize
-    from gcswalk.verify import verify_walk
+def test_search_queries(synthesized, figure):
+    from gcswalk.problems.footstep import run_trial, search_options
 
-    g = build_footstep_graph(figure)
-    ctg = synthesize(g)
-    assert ctg.certified
+    g, ctg = synthesized(figure)
+    assert ctg.certified and ctg.status == "solved"
+    assert 12.0 < ctg.evaluate(START_VERTEX, representative_start()) < 20.3
+    opts = search_options(time_limit=60.0)
     for start in (representative_start(), random_starts(1, seed=7, figure=figure)[0]):
-        r = solve_query(g, start, ctg, search_options(time_limit=60.0))
-        assert r.status == "solved", r.message
+        rec = run_trial(figure, start, ctg, opts, gcs=g, return_result=True)
+        r = rec["result"]
+        assert rec["status"] == "solved", r.message
         assert r.walk[0] == START_VERTEX and r.walk[-1] == TARGET_VERTEX
-        assert verify_walk(g, r, x_source=start).ok
-        assert contact_force_check(r).ok
-        assert r.lower_bound_certified
+        assert rec["verified"] and rec["success"]
+        assert rec["contact_ok"] and contact_force_check(r).ok
+        assert rec["lower_bound_certified"]
         assert r.cost >= r.lower_bound - 1e-6
-        assert r.lower_bound > 0.3 * r.cost
+        assert 18.0 < r.cost < 30.0
+        assert (figure == "a") or not any("r1" in v for v in r.walk)
+        assert rec["num_solves"] > 0 and rec["wall_s"] > 0
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not _HAVE_SYNTHESIS, reason="gcswalk.costtogo not available yet")
+def test_representative_plan_8a_matches_the_hand_made_optimum(synthesized):
+    """From the representative start the search finds a plan as cheap as the hand-made one."""
+    from gcswalk.problems.footstep import solve_query
+
+    g, ctg = synthesized("a")
+    r = solve_query(g, representative_start(), ctg)
+    ref = solve_restriction(g, WALK_A, representative_start())
+    assert r.status == "solved"
+    assert r.cost <= ref.cost + 1e-4

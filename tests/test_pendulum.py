@@ -142,20 +142,37 @@ _HAVE_SYNTHESIS = importlib.util.find_spec("gcswalk.costtogo") is not None
 
 
 @pytest.mark.skipif(not _HAVE_SYNTHESIS, reason="gcswalk.costtogo not available yet")
-def test_search_from_the_representative_state_uses_contact():
+def test_search_from_the_representative_state_uses_contact(tmp_path):
     from gcswalk.problems.pendulum import run_demo
 
-    out = run_demo()
+    out = run_demo(plot=tmp_path / "p.png")
     assert out["status"] == "solved"
     assert out["verified"]
     assert out["graph"] == {"vertices": 4, "edges": 7}
     assert "C" in out["walk"], "contact is necessary from (0, 1.5)"
     assert out["walk"][0] == "src" and out["walk"][-1] == "tgt"
+    assert out["contact_steps"] >= 3
     np.testing.assert_allclose(out["final_state"], [0.0, 0.0], atol=1e-7)
     assert out["lower_bound_certified"]
-    assert out["cost"] >= out["lower_bound"] - 1e-6
-    # no better than the exact restriction of the best known pattern by more than tolerance
+    assert 0 < out["lower_bound"] <= out["cost"] + 1e-6
+    # at least as good as the best three-phase pattern N^a C^b N^c found by brute force
     g = build_pendulum_graph(DEFAULT_X0)
     best = solve_restriction(g, _walk(2, 7, 36), DEFAULT_X0, ORIGIN).cost
-    assert out["cost"] >= out["lower_bound"] - 1e-6
-    assert out["cost"] <= 1.1 * best
+    assert out["cost"] <= best * (1 + 1e-6)
+    assert (tmp_path / "p.png").stat().st_size > 10_000
+
+
+@pytest.mark.skipif(not _HAVE_SYNTHESIS, reason="gcswalk.costtogo not available yet")
+def test_one_synthesis_serves_random_states():
+    from gcswalk.problems.pendulum import search_options, solve_query, synthesize
+    from gcswalk.verify import verify_walk
+
+    g = build_pendulum_graph()
+    ctg = synthesize(g)
+    assert ctg.status == "solved" and ctg.certified
+    for x0 in random_initial_states(3, seed=0):
+        r = solve_query(g, x0, ctg, search_options(time_limit=30.0))
+        assert r.status == "solved"
+        assert verify_walk(g, r, x_source=x0).ok
+        np.testing.assert_allclose(r.trajectory[-1], ORIGIN, atol=1e-7)
+        assert r.cost >= r.lower_bound - 1e-6

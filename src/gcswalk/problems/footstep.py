@@ -66,6 +66,7 @@ __all__ = [
     "ds_vertex_names",
     "expected_vertex_names",
     "footstep_graph",
+    "make_planner",
     "plot_plan",
     "random_starts",
     "representative_start",
@@ -536,7 +537,10 @@ def synthesis_options():
 
 
 def search_options(**overrides):
-    """Greedy lookahead k = 4 with backtracking (see the module notes for why not k = 2).
+    """Greedy lookahead k = 4 with backtracking and the offline k-step feasibility table.
+
+    See the module notes for why k = 4 rather than k = 2; the table (method.md 6.2) roughly
+    halves the candidates per expansion.
 
     Parameters
     ----------
@@ -545,7 +549,8 @@ def search_options(**overrides):
     """
     from ..search import SearchOptions
 
-    kw = {"driver": "greedy", "lookahead": 4, "max_expansions": 1000}
+    kw = {"driver": "greedy", "lookahead": 4, "max_expansions": 1000,
+          "precompute_k_step_table": True}
     kw.update(overrides)
     return SearchOptions(**kw)
 
@@ -559,13 +564,37 @@ def synthesize(gcs: GraphOfConvexSets, options=None):
                                  options=options if options is not None else synthesis_options())
 
 
-def solve_query(gcs: GraphOfConvexSets, start, ctg=None, options=None) -> WalkResult:
-    """One walk query from ``s-s-front`` at ``start`` to ``target``."""
-    from ..search import shortest_walk
+_PLANNERS: dict = {}
 
-    return shortest_walk(gcs, START_VERTEX, np.asarray(start, dtype=float), TARGET_VERTEX,
-                         cost_to_go=ctg,
-                         options=options if options is not None else search_options())
+
+def make_planner(gcs: GraphOfConvexSets, ctg=None, options=None):
+    """A :class:`gcswalk.search.WalkPlanner` for many queries on one graph.
+
+    With ``precompute_k_step_table`` (on in :func:`search_options`) the planner solves the
+    offline k-step feasibility table once (about 1,300 small programs for Fig. 8a, a few
+    seconds); queries then skip candidates that are infeasible from any start.  Planners are
+    kept per ``(graph, cost-to-go, options)`` (at most four), so repeated calls of
+    :func:`solve_query` and :func:`run_trial` reuse the table and the compiled programs.
+    """
+    from ..search import WalkPlanner
+
+    opts = options if options is not None else search_options()
+    key = (id(gcs), id(ctg), opts)
+    hit = _PLANNERS.get(key)
+    if hit is not None and hit[0] is gcs and hit[1] is ctg:
+        return hit[2]
+    planner = WalkPlanner(gcs, TARGET_VERTEX, ctg, opts)
+    if opts.precompute_k_step_table:
+        planner.build_k_step_table()
+    if len(_PLANNERS) >= 4:
+        _PLANNERS.pop(next(iter(_PLANNERS)))[2].close()
+    _PLANNERS[key] = (gcs, ctg, planner)
+    return planner
+
+
+def solve_query(gcs: GraphOfConvexSets, start, ctg=None, options=None) -> WalkResult:
+    """One walk query from ``s-s-front`` at ``start`` to ``target`` (planner of make_planner)."""
+    return make_planner(gcs, ctg, options).solve(START_VERTEX, np.asarray(start, dtype=float))
 
 
 @functools.lru_cache(maxsize=4)
@@ -1018,7 +1047,10 @@ def run_demo(figure: str = "a", seed: int | None = None, plot=None) -> dict:
     ctg = synthesize(gcs)
     synthesis_s = time.perf_counter() - t0
     start = representative_start() if seed is None else random_starts(1, seed, figure)[0]
-    res = solve_query(gcs, start, ctg)
+    t1 = time.perf_counter()
+    planner = make_planner(gcs, ctg)
+    table_s = time.perf_counter() - t1
+    res = planner.solve(START_VERTEX, start)
     ver = verify_walk(gcs, res, x_source=start) if res.success else None
     contact = contact_force_check(res)
     if plot is not None and res.success:
@@ -1045,6 +1077,7 @@ def run_demo(figure: str = "a", seed: int | None = None, plot=None) -> dict:
             "synthesis_s": synthesis_s,
             "synthesis_build_s": getattr(ctg, "build_time", None),
             "synthesis_solve_s": getattr(ctg, "solve_time", None),
+            "table_s": table_s,
         },
         "num_solves": res.num_solves,
         "expansions": res.stats.expansions,
