@@ -1,0 +1,149 @@
+"""V-A iiwa: regions, overlap graph, limits, queries and fixed walks (problems.md §3)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from gcswalk import solve_restriction
+from gcswalk.motion import check_motion_limits, control_point_matrices, retime_walk
+from gcswalk.problems.iiwa import (
+    ACCELERATION_LIMITS,
+    EXPECTED_HALFSPACES,
+    EXPECTED_PAIRS,
+    EXPECTED_RADII,
+    JERK_LIMITS,
+    REGION_NAMES,
+    TARGET,
+    VELOCITY_LIMITS,
+    build_iiwa_graph,
+    iiwa_graph,
+    iiwa_overlap_pairs,
+    iiwa_regions,
+    make_iiwa_queries,
+)
+from gcswalk.verify import verify_walk
+
+# a feasible 10-visit walk for query 0 (LS_T -> RB), found by shortening runs one at a time
+WALK_COUNTS = (("LS_T", 2), ("ALBT", 2), ("FRS5", 2), ("ARB", 3), ("RB", 1))
+WALK = (*(v for v, k in WALK_COUNTS for _ in range(k)), TARGET)
+
+
+def test_regions_match_the_data_file():
+    regions = iiwa_regions()
+    assert tuple(regions) == REGION_NAMES
+    for name, R in regions.items():
+        assert R.dim == 7
+        assert R.A.shape[0] == EXPECTED_HALFSPACES[name], name
+        assert np.allclose(np.linalg.norm(R.A, axis=1), 1.0, atol=1e-9)  # unit rows
+        _, r = R.chebyshev_center()
+        assert abs(r - EXPECTED_RADII[name]) <= 1e-3, (name, r)
+    assert sum(R.A.shape[0] for R in regions.values()) == 2547
+
+
+def test_overlap_graph_is_exactly_the_19_pairs():
+    pairs = iiwa_overlap_pairs()
+    names = REGION_NAMES
+    got = {(names[i], names[j]): r for i, j, r in pairs}
+    assert set(got) == EXPECTED_PAIRS and len(got) == 19
+    assert got[("ALBT", "LS_M")] == pytest.approx(0.0097, abs=1e-4)
+    assert got[("ALBT", "LS_T")] == pytest.approx(0.0054, abs=1e-4)
+    assert got[("BLS2", "LS_M")] == pytest.approx(0.00096, abs=1e-5)
+
+
+def test_graph_sizes():
+    free = build_iiwa_graph(None)
+    assert (len(free.gcs.vertices), len(free.gcs.edges)) == (16, 54)  # 2 x 19 + 16 self-loops
+    assert free.certified and free.target is None
+    g = iiwa_graph().gcs
+    assert (len(g.vertices), len(g.edges)) == (17, 54)  # 16 + 37 + 1
+    assert g.successors("RB") == ("RB", TARGET)  # the overlap edge RB -> ARB is removed
+    assert g.predecessors(TARGET) == ("RB",)
+    assert all(g.has_edge(v, v) for v in REGION_NAMES)
+    e = g.edge("ARB", "RB")
+    assert e.intersect and e.z_dim == 14 + 7 + 14 and e.surrogate_cost is not None
+    assert g.vertex(TARGET).set.dim == 7 and not g.vertex(TARGET).set.is_point  # regime A
+    assert not iiwa_graph().certified
+
+
+def test_iiwa14_limits():
+    assert np.allclose(np.rad2deg(VELOCITY_LIMITS), [85, 85, 100, 75, 130, 135, 135])
+    assert np.allclose(VELOCITY_LIMITS, [1.48353, 1.48353, 1.74533, 1.30900, 2.26893, 2.35619,
+                                         2.35619], atol=1e-5)
+    assert np.allclose(JERK_LIMITS, [49.51, 49.51, 43.77, 98.59, 65.92, 104.88, 104.88],
+                       atol=0.01)
+    lo, hi = iiwa_graph().gcs.edge("LS_T", "LS_T").edge_var_set.bounding_box()
+    assert np.allclose(hi, ACCELERATION_LIMITS) and np.allclose(lo, -ACCELERATION_LIMITS)
+
+
+def test_query_generator():
+    qs = make_iiwa_queries(0)
+    assert len(qs) == 99
+    regions = iiwa_regions()
+    assert [q.start for q in qs] == ["LS_T"] * 33 + ["LS_M"] * 33 + ["LS_B"] * 33
+    for q in qs:
+        assert np.max(regions[q.start].A @ q.q_s - regions[q.start].b) < -1e-6
+        assert np.max(regions["RB"].A @ q.q_t - regions["RB"].b) < -1e-6
+    # target i is shared by the three shelves; starts differ
+    for i in range(33):
+        assert np.array_equal(qs[i].q_t, qs[33 + i].q_t)
+        assert np.array_equal(qs[i].q_t, qs[66 + i].q_t)
+    assert len({q.q_t.tobytes() for q in qs}) == 33
+    q_s, q_t = qs[0]  # unpacks as a pair
+    assert q_s.shape == q_t.shape == (7,)
+    again = make_iiwa_queries(0)
+    assert all(np.array_equal(a.q_s, b.q_s) and np.array_equal(a.q_t, b.q_t)
+               for a, b in zip(qs, again))
+    other = make_iiwa_queries(1)
+    assert not np.array_equal(other[0].q_s, qs[0].q_s)
+
+
+def test_fixed_walk_knots_limits_and_retiming():
+    mg = iiwa_graph()
+    q = make_iiwa_queries(0)[0]
+    xs = q.x_source(mg)
+    res = solve_restriction(mg.gcs, WALK, xs, q.q_t)
+    assert res.success and mg.duration(res) == pytest.approx(2.5)
+    rep = check_motion_limits(mg, res)
+    assert rep.ok
+    assert rep.velocity_ratio <= 1 + 1e-6 and rep.acceleration_ratio <= 1 + 1e-6
+    regions = mg.regions
+    for i in range(len(WALK) - 1):  # every knot in the region(s) of the visits it joins
+        for name in {WALK[i], WALK[i + 1]} - {TARGET}:
+            R = regions[name]
+            assert np.max(R.A @ res.trajectory[i + 1][:7] - R.b) <= 1e-6 or WALK[i + 1] == TARGET
+        R = regions[WALK[i]]
+        assert np.max(R.A @ res.trajectory[i][:7] - R.b) <= 1e-6
+    assert np.allclose(res.trajectory[-1], q.q_t)
+    assert verify_walk(mg.gcs, res, x_source=xs).ok
+    # knot-only containment: a middle control point leaves its region (problems.md §3.4)
+    assert rep.control_point_violation > 1e-3 and not rep.control_points_checked
+    # one visit fewer of ARB is infeasible
+    shorter = (*(v for v, k in WALK_COUNTS for _ in range(k - (v == "ARB"))), TARGET)
+    assert not solve_restriction(mg.gcs, shorter, xs, q.q_t).success
+    # re-timing (p = 2 for 11 knots): one block starts with a 0.125 s step
+    fast = retime_walk(mg, res)
+    assert mg.duration(fast) == pytest.approx(2.375)
+    assert "p=2" in fast.message
+    assert check_motion_limits(mg, fast).ok
+    assert verify_walk(mg.gcs, fast, x_source=xs).ok
+
+
+def test_control_point_containment_fixed_walk():
+    mg = iiwa_graph(contain_control_points=True)
+    q = make_iiwa_queries(0)[0]
+    xs = q.x_source(mg)
+    # knot-only's 10-visit walk is infeasible when the control points must stay inside
+    assert not solve_restriction(mg.gcs, WALK, xs, q.q_t).success
+    walk = ("LS_T",) * 3 + ("ALBT",) * 3 + ("FRS5",) * 3 + ("ARB",) * 3 + ("RB",) * 2 + (TARGET,)
+    res = solve_restriction(mg.gcs, walk, xs, q.q_t)
+    assert res.success
+    rep = check_motion_limits(mg, res)
+    assert rep.ok and rep.control_points_checked and rep.control_point_violation <= 1e-6
+    dts = mg.step_durations(res)
+    for i in range(len(walk) - 1):
+        R = mg.regions[walk[i]]
+        for M in control_point_matrices(mg.spec, dts[i]):
+            assert np.max(R.A @ (M @ res.trajectory[i]) - R.b) <= 1e-6
+    assert rep.path_violation <= 1e-6  # the whole quadratic piece is inside (convex hull)
+    assert verify_walk(mg.gcs, res, x_source=xs).ok
