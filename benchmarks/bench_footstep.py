@@ -114,7 +114,8 @@ def bench_figure(figure: str, args) -> dict[str, Any]:
     ctg = fs.synthesize(g)
     synth_wall = time.perf_counter() - t0
     starts = fs.random_starts(args.trials, args.seed, figure)
-    opts = fs.search_options(time_limit=args.time_limit)
+    opts = fs.search_options(figure, time_limit=args.time_limit,
+                             alternate_feet=not args.all_walks)
     t1 = time.perf_counter()
     fs.make_planner(g, ctg, opts)  # offline k-step table, reused by every query
     table_wall = time.perf_counter() - t1
@@ -186,6 +187,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--spp-time-limit", type=float, default=60.0,
                     help="per SPP query (s); 300 matches the paper")
     ap.add_argument("--spp-layers", type=int, default=fs.SPP_LAYERS)
+    ap.add_argument("--all-walks", action="store_true",
+                    help="search without the alternating-feet gait rule")
     ap.add_argument("--json", default=None, help="write all records and summaries here")
     ap.add_argument("-v", "--verbose", action="store_true")
     args = ap.parse_args(argv)

@@ -219,6 +219,20 @@ def test_contact_check_detects_unsupported_cop():
     assert not slip.ok and slip.force_residual > 0.1
 
 
+@pytest.mark.parametrize("figure, walk", [("a", WALK_A), ("b", WALK_B)])
+def test_alternating_feet_rule(figure, walk):
+    from gcswalk.problems.footstep import alternating_feet_rule
+
+    rule = alternating_feet_rule(figure)
+    assert len(rule) == 2 * len(ds_vertex_names(figure))
+    assert ("m-*-*", "m-r1-front", "m-*-*") in rule if figure == "a" else True
+    # the hand-made plans alternate feet, so the rule keeps them
+    windows = {tuple(walk[i:i + 3]) for i in range(len(walk) - 2)}
+    assert not windows & set(rule)
+    # stepping the same foot twice is what the rule removes
+    assert ("s-*-*", "s-s-front", "s-*-*") in rule
+
+
 def test_failed_result_fails_the_check():
     from gcswalk import WalkResult
 
@@ -252,7 +266,7 @@ def test_search_queries(synthesized, figure):
     g, ctg = synthesized(figure)
     assert ctg.certified and ctg.status == "solved"
     assert 12.0 < ctg.evaluate(START_VERTEX, representative_start()) < 20.3
-    opts = search_options(time_limit=60.0)
+    opts = search_options(figure, time_limit=60.0)
     for start in (representative_start(), random_starts(1, seed=7, figure=figure)[0]):
         rec = run_trial(figure, start, ctg, opts, gcs=g, return_result=True)
         r = rec["result"]
@@ -278,3 +292,26 @@ def test_representative_plan_8a_matches_the_hand_made_optimum(synthesized):
     ref = solve_restriction(g, WALK_A, representative_start())
     assert r.status == "solved"
     assert r.cost <= ref.cost + 1e-4
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not _HAVE_SYNTHESIS, reason="gcswalk.costtogo not available yet")
+def test_run_demo_report(synthesized, tmp_path):
+    import json
+
+    from gcswalk.problems.footstep import run_demo
+
+    g, ctg = synthesized("b")
+    out = run_demo("b", seed=3, plot=tmp_path / "b.png", ctg=ctg, gcs=g)
+    json.dumps(out)
+    assert out["problem"] == "footstep-b"
+    assert out["graph"] == {"vertices": 21, "edges": 50}
+    assert out["status"] == "solved" and out["verified"]
+    assert out["contact_forces"]["ok"] and out["contact_forces"]["num_failed"] == 0
+    assert out["num_edges"] == len(out["walk"]) - 1
+    assert out["cost"] == pytest.approx(out["num_edges"] + 0.15 * out["sum_u_squared"], rel=1e-6)
+    assert set(out["timings"]) >= {"wall_s", "solver_s", "synthesis_s"}
+    assert out["lower_bound"] <= out["cost"]
+    assert (tmp_path / "b.png").stat().st_size > 10_000
+    with pytest.raises(ValueError):
+        run_demo("b", ctg=ctg)
