@@ -1,0 +1,206 @@
+"""Benchmark of V-A iiwa motion planning (problems.md section 3, the paper's Table 1 rows).
+
+Synthesizes (or loads) the goal-conditioned cost-to-go toward the right bin once, then answers
+the seeded shelf-to-bin queries of problems.md section 3.7 with the section 3.6 search settings
+and the section 3.5 re-timing, and (when Drake and toppra are installed) the SPP + TOPP
+baseline.  Prints medians with the 90th percentile in parentheses next to the paper's numbers
+(wall-clock time is the headline; the simulated 16-core time is comparable with the paper
+only).  Not a timed test.
+
+Examples
+--------
+    python benchmarks/bench_iiwa.py --trials 10 --cache iiwa_ctg.npz
+    python benchmarks/bench_iiwa.py --cache iiwa_ctg.npz --spp-trials 99 --json out.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from gcswalk.problems import iiwa
+
+#: The paper's Table 1 rows for V-A (the wall-clock targets of this benchmark).
+PAPER = {
+    "SWP": {"synthesis_s": 45.0, "query_median_s": 0.45, "query_p90_s": 0.54,
+            "duration_median": 2.62, "duration_p90": 2.87, "success": 1.0},
+    "SPP+TOPP": {"query_median_s": 0.66, "query_p90_s": 0.88, "duration_median": 2.64,
+                 "duration_p90": 2.83, "success": 1.0},
+}
+
+
+def _stat(values: Sequence[float | None]) -> dict[str, float | None]:
+    v = np.array([x for x in values if x is not None and math.isfinite(x)], dtype=float)
+    if v.size == 0:
+        return {"median": None, "p90": None, "mean": None, "max": None}
+    return {"median": float(np.median(v)), "p90": float(np.percentile(v, 90)),
+            "mean": float(v.mean()), "max": float(v.max())}
+
+
+def summarize(trials: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """Medians and 90th percentiles of a list of trial records.
+
+    Durations are taken over successful trials only; times and counters over all trials.
+    """
+    ok = [t for t in trials if t.get("success")]
+    out: dict[str, Any] = {
+        "trials": len(trials),
+        "successes": len(ok),
+        "success_rate": len(ok) / len(trials) if trials else None,
+        "statuses": {s: sum(t["status"] == s for t in trials)
+                     for s in sorted({str(t["status"]) for t in trials})},
+        "wall_s": _stat([t.get("wall_s") for t in trials]),
+        "duration": _stat([t.get("duration") for t in ok]),
+    }
+    for key in ("solver_s", "simulated_parallel_s", "expansions", "num_solves"):
+        if any(t.get(key) is not None for t in trials):
+            out[key] = _stat([t.get(key) for t in trials])
+    return out
+
+
+def _fmt(s: dict[str, float | None] | None, digits: int = 2) -> str:
+    if s is None or s.get("median") is None:
+        return "-"
+    return f"{s['median']:.{digits}f} ({s['p90']:.{digits}f})"
+
+
+def run_swp(queries, ctg, options, motion, *, verbose: bool = False) -> list[dict]:
+    """:func:`gcswalk.problems.iiwa.run_trial` on every query."""
+    out = []
+    for k, q in enumerate(queries):
+        rec = iiwa.run_trial(q, ctg, options, motion=motion)
+        out.append(rec)
+        if verbose:
+            print(f"  [swp {k + 1}/{len(queries)}] {q.name} {rec['status']:>10} "
+                  f"duration={rec['duration']} wall={rec['wall_s']:.2f}s "
+                  f"solves={rec['num_solves']} limits_ok={rec['limits_ok']}",
+                  file=sys.stderr, flush=True)
+    return out
+
+
+def spp_available() -> bool:
+    """True when the Drake SPP + TOPP baseline can run."""
+    try:
+        import pydrake.planning  # noqa: F401
+        import toppra  # noqa: F401
+
+        from gcswalk.baselines import gcs_trajopt  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def spp_trial(q, time_limit: float) -> dict[str, Any]:
+    """One SPP + TOPP query (Drake GcsTrajectoryOptimization, order 5, C1, then TOPP-RA)."""
+    from gcswalk.baselines.gcs_trajopt import solve_gcs_trajopt
+
+    t0 = time.perf_counter()
+    try:
+        r = solve_gcs_trajopt(iiwa.iiwa_regions(), q.q_s, q.q_t, v_max=iiwa.VELOCITY_LIMITS,
+                              a_max=iiwa.ACCELERATION_LIMITS, time_limit=time_limit,
+                              start_region=q.start, goal_region=q.target_region)
+    except Exception as exc:  # a failing baseline is a row, not a crash
+        return {"query": q.name, "status": f"error: {type(exc).__name__}: {exc}",
+                "success": False, "duration": None, "wall_s": time.perf_counter() - t0}
+    ok = bool(r.success and r.topp_status == "solved" and r.limits_ok)
+
+    def fin(x):
+        return float(x) if x is not None and math.isfinite(x) else None
+
+    return {
+        "query": q.name,
+        "status": r.status if r.topp_status != "failed" else "topp_failed",
+        "success": ok,
+        "duration": fin(r.topp_duration) if ok else None,
+        "velocity_limited_duration": fin(r.velocity_limited_duration),
+        "acceleration_violation_ratio": fin(r.acceleration_violation_ratio),
+        "wall_s": float(r.wall_s),
+        "solver_s": float(r.gcs_solver_s),
+        "regions": list(r.region_names),
+    }
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Command-line entry point."""
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--trials", type=int, default=99, help="queries (default all 99)")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the query generator")
+    ap.add_argument("--cache", default=None, help="load/save the cost-to-go here (.npz)")
+    ap.add_argument("--lookahead", type=int, default=2)
+    ap.add_argument("--no-retime", action="store_true", help="skip the 0.125 s re-timing")
+    ap.add_argument("--control-points", action="store_true",
+                    help="contain the middle Bezier control points too")
+    ap.add_argument("--time-limit", type=float, default=300.0, help="per query (s)")
+    ap.add_argument("--spp-trials", type=int, default=0, help="SPP + TOPP queries (0 to skip)")
+    ap.add_argument("--spp-time-limit", type=float, default=60.0)
+    ap.add_argument("--json", default=None, help="write all records and summaries here")
+    ap.add_argument("-v", "--verbose", action="store_true")
+    args = ap.parse_args(argv)
+
+    queries = iiwa.make_iiwa_queries(args.seed)[: args.trials]
+    mg = iiwa.iiwa_graph(contain_control_points=args.control_points)
+    t0 = time.perf_counter()
+    ctg = iiwa.synthesize(mg, cache_path=args.cache)
+    synth_wall = time.perf_counter() - t0
+    report: dict[str, Any] = {
+        "problem": "iiwa",
+        "graph": {"vertices": len(mg.gcs.vertices), "edges": len(mg.gcs.edges)},
+        "synthesis": {"wall_s": synth_wall,
+                      "build_s": getattr(ctg, "build_time", None),
+                      "solve_s": getattr(ctg, "solve_time", None),
+                      "status": getattr(ctg, "status", None),
+                      "certified": bool(getattr(ctg, "certified", False))},
+        "paper": PAPER,
+        "runs": {},
+    }
+    opts = iiwa.search_options(mg, retime=not args.no_retime, lookahead=args.lookahead,
+                               time_limit=args.time_limit)
+    recs = run_swp(queries, ctg, opts, mg, verbose=args.verbose)
+    report["runs"][f"swp_k{args.lookahead}"] = {"summary": summarize(recs), "trials": recs}
+    if args.spp_trials:
+        if spp_available():
+            srecs = []
+            for k, q in enumerate(queries[: args.spp_trials]):
+                rec = spp_trial(q, args.spp_time_limit)
+                srecs.append(rec)
+                if args.verbose:
+                    print(f"  [spp {k + 1}] {q.name} {rec['status']} duration={rec['duration']} "
+                          f"wall={rec['wall_s']:.2f}s", file=sys.stderr, flush=True)
+            report["runs"]["spp_topp"] = {"summary": summarize(srecs), "trials": srecs}
+        else:
+            report["runs"]["spp_topp"] = {"summary": None, "note": "drake/toppra not installed"}
+
+    s = report["synthesis"]
+    synth = (f"{s['build_s'] + s['solve_s']:.1f} s (build {s['build_s']:.1f}, solve "
+             f"{s['solve_s']:.1f})" if s["build_s"] is not None else "-")
+    print(f"V-A iiwa: {report['graph']['vertices']} vertices, {report['graph']['edges']} edges; "
+          f"{len(queries)} queries (seed {args.seed})")
+    print(f"synthesis: {synth}, wall incl. loading {s['wall_s']:.1f} s, status {s['status']}, "
+          f"certified={s['certified']}  [paper 45 s]")
+    print(f"{'run':<10} {'success':>8} {'wall s med (p90)':>18} {'sim16 s':>14} "
+          f"{'duration s':>14} {'solves':>12}")
+    for name, run in report["runs"].items():
+        sm = run["summary"]
+        if sm is None:
+            print(f"{name:<10} {run.get('note', '')}")
+            continue
+        print(f"{name:<10} {sm['successes']:>4}/{sm['trials']:<3} {_fmt(sm['wall_s']):>18} "
+              f"{_fmt(sm.get('simulated_parallel_s'), 3):>14} {_fmt(sm['duration'], 3):>14} "
+              f"{_fmt(sm.get('num_solves'), 0):>12}")
+    print("paper: SWP 0.45 (0.54) s, 2.62 (2.87) s, 100%; SPP+TOPP 0.66 (0.88) s, "
+          "2.64 (2.83) s, 100% (simulated parallel solver time)")
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(report, fh, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
