@@ -560,9 +560,10 @@ def search_options(figure: str = "a", *, alternate_feet: bool = True, **override
       are feasible from some start; it roughly halves the candidates per expansion.
     * ``alternate_feet`` (:func:`alternating_feet_rule`): the search never lifts the foot that
       has just landed.  This is a restriction of the walk space (a gait rule), not of the
-      problem; on the 100 random starts of each figure it left every cost unchanged and cut
-      the convex programs per query by about 3.5x.  ``alternate_feet=False`` searches all
-      walks.
+      problem.  Measured on the 100 random starts of each figure: median programs per query
+      794 -> 213 (8a) and 1002 -> 266 (8b); costs unchanged on 98 (8a) and 74 (8b) starts,
+      worse on 1 and 14, better on 1 and 12 (mean change +0.02 and +0.19); success 100% either
+      way.  ``alternate_feet=False`` searches all walks.
 
     Parameters
     ----------
