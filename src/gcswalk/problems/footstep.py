@@ -36,6 +36,10 @@ Two choices differ from the literal text of problems.md, both measured:
   its final spot, which a convex quadratic cannot represent.  With k = 2 or 3 the greedy search
   reaches stone ``t`` and then steps in place until its budget runs out; k = 4 sees the last
   two landings and the target edge in one candidate.
+
+The default search also uses the offline k-step feasibility table and an alternating-feet gait
+rule (see :func:`search_options`), which cut the programs per query about fourfold; queries
+share one :class:`gcswalk.search.WalkPlanner` per graph (:func:`make_planner`).
 """
 
 from __future__ import annotations
