@@ -171,6 +171,10 @@ def print_table(reports: Sequence[dict[str, Any]]) -> None:
                   f"{ps['success']:>8.0%}   (limit 300 s)")
         elif spp:
             print(f"{'8' + f + ' SPP':<14} skipped: {spp.get('note')}")
+    for rep in reports:
+        print(f"8{rep['figure']}: offline k-step table {rep['k_step_table_s']:.2f} s "
+              f"(not in the query times), synthesis build {rep['synthesis']['build_s']:.2f} s "
+              f"+ solve {rep['synthesis']['solve_s']:.2f} s")
     print("* simulated 16-core parallel solver time: the paper's metric, comparable with the "
           "paper only; wall is the end-to-end wall-clock time on this machine.")
 
