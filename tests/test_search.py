@@ -236,3 +236,13 @@ def test_k_step_table_prunes_without_changing_the_answer(ex1):
     assert planner.table_solves > 0
     assert r.walk == plain.walk and r.cost == pytest.approx(plain.cost)
     assert r.num_solves <= plain.num_solves
+
+
+def test_potentials_psd_up_to_round_off_are_accepted():
+    from gcswalk.restriction import factor_psd
+
+    M = np.diag([2.0, 1.0, -2e-6])
+    F = factor_psd(M, neg_tol=1e-4)
+    np.testing.assert_allclose(F.T @ F, np.diag([2.0, 1.0, 0.0]), atol=1e-12)
+    with pytest.raises(Exception, match="not PSD"):
+        factor_psd(np.diag([1.0, -0.1]), neg_tol=1e-4)

@@ -412,18 +412,22 @@ def _result_from_solution(gcs, prog, sol, x_target, timings, stats, overrides=()
     )
 
 
-def factor_psd(M: np.ndarray, where: str = "matrix", clip: float = 1e-12) -> np.ndarray:
+def factor_psd(M: np.ndarray, where: str = "matrix", clip: float = 1e-12,
+               neg_tol: float = 1e-7) -> np.ndarray:
     """Return square ``F`` with ``F^T F = M`` for a symmetric PSD ``M`` (tiny eigenvalues -> 0).
+
+    Eigenvalues in ``[-neg_tol * scale, clip * scale]`` are set to zero (``scale`` is the largest
+    eigenvalue magnitude, at least 1), so solver round-off in a PSD matrix is tolerated.
 
     Raises
     ------
     GCSModelError
-        If ``M`` has a clearly negative eigenvalue.
+        If ``M`` has an eigenvalue below ``-neg_tol * scale``.
     """
     M = 0.5 * (M + M.T)
     lam, V = np.linalg.eigh(M)
     scale = max(1.0, float(np.abs(lam).max()) if lam.size else 1.0)
-    if lam.size and lam.min() < -1e-7 * scale:
+    if lam.size and lam.min() < -neg_tol * scale:
         raise GCSModelError(f"{where} is not PSD (min eigenvalue {lam.min():.3g})")
     lam = np.where(lam > clip * scale, lam, 0.0)
     return (V * np.sqrt(lam)).T

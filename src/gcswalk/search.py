@@ -345,7 +345,9 @@ class WalkPlanner:
             got = {}
             for name, M in mats.items():
                 M = np.asarray(M, dtype=float)
-                got[name] = None if not np.any(M) else factor_psd(M, where=f"J of {name!r}")
+                # potentials of an inaccurately solved SDP may be PSD only up to round-off
+                got[name] = None if not np.any(M) else factor_psd(
+                    M, where=f"cost-to-go of vertex {name!r}", neg_tol=1e-4)
             if len(self._factor_cache) > 64:
                 self._factor_cache.clear()
             self._factor_cache[key] = got
