@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import importlib.util
 import itertools
+import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -166,3 +169,95 @@ def test_plot_solution_writes_png(gcs, tmp_path):
     sc.plot_solution(sc.SIMPLE_FLIP_ONE, res, out)
     data = out.read_bytes()
     assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
+
+
+# ------------------------------------------------------------------ synthesis and search
+needs_search = pytest.mark.skipif(
+    importlib.util.find_spec("gcswalk.costtogo") is None
+    or importlib.util.find_spec("gcswalk.search") is None,
+    reason="needs gcswalk.costtogo and gcswalk.search",
+)
+
+
+@pytest.fixture(scope="module")
+def ctg(request):
+    """The cost-to-go of problems.md section 4.5, cached in pytest's cache directory.
+
+    The SDP (120 edge certificates, 56,544 product multipliers) takes 13-16 minutes with
+    Clarabel on two shared cores, far over this file's time budget.  So the synthesis runs only
+    when ``GCSWALK_SLOW_SYNTHESIS=1`` is set; the result is saved in ``.pytest_cache`` and later
+    runs load it (the graph fingerprint is checked).  ``GCSWALK_SKILL_CTG=<path>`` points at a
+    cost-to-go saved by ``CostToGo.save``/``sc.synthesize(cache_path=...)`` instead.
+    """
+    env = os.environ.get("GCSWALK_SKILL_CTG")
+    path = Path(env) if env else request.config.cache.mkdir("gcswalk-skill-chaining") / "ctg"
+    have = path.with_name(path.name + ".npz").exists()
+    if not have and not os.environ.get("GCSWALK_SLOW_SYNTHESIS"):
+        pytest.skip("V-B synthesis takes >10 min with Clarabel; set GCSWALK_SLOW_SYNTHESIS=1 "
+                    "(cached in .pytest_cache afterwards) or GCSWALK_SKILL_CTG=<saved ctg>")
+    return sc.synthesize(sc.skill_chaining_graph(), cache_path=path)
+
+
+@needs_search
+@pytest.mark.slow
+def test_synthesis_settings_and_uncertified_bound(ctg):
+    g = sc.skill_chaining_graph()
+    assert ctg.regime == "C" and ctg.target == "target"
+    assert not ctg.certified  # the target edges use the surrogate cost 5
+    assert ctg.status in (Status.SOLVED, Status.SOLVED_INACCURATE)
+    assert set(ctg.potentials) == set(g.vertex_names) - {"target"}
+    np.testing.assert_array_equal(ctg.terminal, np.zeros((9, 9)))
+    # every potential is PSD (J >= 0 everywhere) and the bound is below the 10.95 walk
+    for P in ctg.potentials.values():
+        assert np.linalg.eigvalsh(P).min() >= -1e-6
+    inst = sc.SIMPLE_FLIP_ONE
+    lb = ctg.evaluate(inst.source_vertex(), inst.initial_state())
+    assert 1.0 < lb <= 10.95 + 1e-6
+
+
+@needs_search
+@pytest.mark.slow
+def test_fig7_solved_verified_and_ablation(ctg):
+    from gcswalk.verify import verify_walk
+
+    g = sc.skill_chaining_graph()
+    inst = sc.FIG7
+    rec = sc.run_trial(inst, ctg, sc.search_options(time_limit=240), return_result=True)
+    res = rec.pop("result")
+    assert rec["status"] == Status.SOLVED and rec["success"]
+    assert res.walk[0] == "source 210" and res.walk[-1] == "target"
+    assert verify_walk(g, res, x_source=inst.initial_state()).ok
+    chk = sc.check_final_arrangement(inst, res)
+    assert chk["in_target"] and chk["no_overlap"] and chk["sizes_consistent"]
+    x, w = np.array(chk["x"]), np.array(chk["w"])
+    assert np.all(x - w >= 6.8 - 1e-6) and np.all(x + w <= 10 + 1e-6)
+    # all three fit only with objects 1 and 2 flipped (problems.md section 4.7)
+    np.testing.assert_allclose(w[1:], [0.6, 0.5], atol=1e-6)
+    assert any(v.startswith("flip") and v.endswith("1") for v in res.walk)
+    assert any(v.startswith("flip") and v.endswith("2") for v in res.walk)
+    # the bound is reported but not certified (surrogate); here it is below the cost
+    assert rec["lower_bound"] is not None and not rec["lower_bound_certified"]
+    assert rec["cost"] >= rec["lower_bound"]
+    for a, b in itertools.pairwise(res.walk):
+        assert g.has_edge(a, b)
+    for seq in sc.PROHIBITED:
+        assert not any(tuple(res.walk[i:i + 3]) == seq for i in range(len(res.walk) - 2))
+    # zero-heuristic ablation: solves with more expansions, or exhausts a larger budget
+    budget = rec["expansions"] + 50
+    abl = sc.run_trial(inst, ctg, sc.search_options(zero_heuristic=True, max_expansions=budget,
+                                                    time_limit=240))
+    assert abl["status"] in (Status.SOLVED, Status.BUDGET_EXHAUSTED)
+    assert abl["expansions"] > rec["expansions"]
+    if abl["status"] == Status.SOLVED:
+        assert abl["success"]
+
+
+@needs_search
+def test_simple_flip_one_search_without_bound():
+    # the zero-heuristic search finds the reference walk of "simple flip one" (no synthesis)
+    inst = sc.SIMPLE_FLIP_ONE
+    rec = sc.run_trial(inst, None, sc.search_options(max_expansions=300))
+    assert rec["success"] and rec["verified"]
+    assert rec["cost"] == pytest.approx(10.95, abs=1e-6)
+    assert tuple(rec["walk"]) == sc.SIMPLE_FLIP_ONE_WALK
+    assert rec["lower_bound"] is None

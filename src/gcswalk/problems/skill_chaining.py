@@ -790,22 +790,40 @@ def layered_spp_baseline(
     Returns
     -------
     dict
-        ``status, success, cost, wall_s, walk`` plus whatever timing the baseline reports.
+        ``status, success, cost, relaxation_cost, wall_s, solver_s, verified,
+        arrangement_ok, num_layers, time_limit, method, message, walk``.
     """
     from ..baselines.layered_spp import solve_layered_spp
+    from ..verify import verify_walk
 
     g = skill_chaining_graph() if gcs is None else gcs
+    x0 = instance.initial_state()
     t0 = time.perf_counter()
-    res = solve_layered_spp(g, instance.source_vertex(), instance.initial_state(), TARGET,
-                            num_layers=num_layers, time_limit=time_limit)
+    res = solve_layered_spp(g, instance.source_vertex(), x0, TARGET, num_layers=num_layers,
+                            time_limit=time_limit)
     wall = time.perf_counter() - t0
-    status = str(getattr(res, "status", "unknown"))
-    walk = list(getattr(res, "walk", ()) or ())
-    cost = _num(getattr(res, "cost", None))
-    ok = status in Status.OK and cost is not None
-    return {"instance": instance.name, "status": status, "success": ok, "cost": cost,
-            "wall_s": wall, "num_layers": num_layers, "time_limit": time_limit, "walk": walk}
-
+    verified = arrangement_ok = False
+    if res.success:
+        wr = WalkResult(Status.SOLVED, tuple(res.walk), tuple(res.trajectory),
+                        tuple(res.edge_values), cost=float(res.cost))
+        verified = bool(verify_walk(g, wr, tol=1e-6, x_source=x0).ok)
+        arrangement_ok = bool(check_final_arrangement(instance, wr)["ok"])
+    return {
+        "instance": instance.name,
+        "status": str(res.status),
+        "success": bool(res.success and verified and arrangement_ok),
+        "cost": _num(res.cost),
+        "relaxation_cost": _num(res.relaxation_cost),
+        "wall_s": float(res.wall_s) if res.wall_s else wall,
+        "solver_s": float(res.solver_s),
+        "verified": verified,
+        "arrangement_ok": arrangement_ok,
+        "num_layers": num_layers,
+        "time_limit": time_limit,
+        "method": str(res.method),
+        "message": str(res.message),
+        "walk": list(res.walk),
+    }
 
 
 # ------------------------------------------------------------------------------------- picture
