@@ -261,3 +261,14 @@ def test_simple_flip_one_search_without_bound():
     assert rec["cost"] == pytest.approx(10.95, abs=1e-6)
     assert tuple(rec["walk"]) == sc.SIMPLE_FLIP_ONE_WALK
     assert rec["lower_bound"] is None
+
+
+@pytest.mark.drake
+@pytest.mark.skipif(importlib.util.find_spec("pydrake") is None, reason="needs drake")
+def test_layered_spp_baseline_on_simple_flip_one():
+    assert sc.spp_available()
+    rec = sc.layered_spp_baseline(sc.SIMPLE_FLIP_ONE, num_layers=sc.SPP_LAYERS, time_limit=60)
+    assert rec["status"] == "solved" and rec["success"] and rec["verified"]
+    assert rec["cost"] == pytest.approx(10.95, abs=1e-5)
+    assert rec["relaxation_cost"] <= rec["cost"] + 1e-6
+    assert tuple(rec["walk"]) == sc.SIMPLE_FLIP_ONE_WALK
