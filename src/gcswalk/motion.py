@@ -302,14 +302,14 @@ def control_point_matrices(spec: MotionPlanningSpec, dt: float) -> list[np.ndarr
     ]
 
 
-def _piece_rows(spec, R_tail: HPolytope, dt: float, s: int, nz: int):
+def _piece_rows(spec, R_tail: HPolytope, dt: float, nz: int):
     """Edge inequalities on z: control points in the tail region; jerk: mid velocity limit."""
-    n = spec.n
+    n, sd = spec.n, spec.state_dim
     G, h = [], []
     if spec.contain_control_points:
         for M in control_point_matrices(spec, dt):
             g = np.zeros((R_tail.A.shape[0], nz))
-            g[:, :s] = R_tail.A @ M
+            g[:, :sd] = R_tail.A @ M
             G.append(g)
             h.append(R_tail.b)
     if spec.order == "jerk":
@@ -325,23 +325,47 @@ def _piece_rows(spec, R_tail: HPolytope, dt: float, s: int, nz: int):
     return np.vstack(G), np.concatenate(h)
 
 
-def _edge_costs(spec, s: int, n_head: int, dt: float, surrogate_point):
-    """True cost Δt + w||u||² and the surrogate l + δ(||q_u - p||² + ||q_v - p||²) on z."""
-    n = spec.n
-    nz = s + n + n_head
-    u_idx = np.arange(s, s + n)
-    cost = quadratic_on(nz, u_idx, spec.control_weight * np.eye(n), None, dt)
-    if spec.surrogate_delta is None or surrogate_point is None:
+def _selector(nz: int, pos: int, neg: int | None, n: int, p=None) -> tuple[np.ndarray, np.ndarray]:
+    """(D, c) with D z + c = z[pos:pos+n] - (z[neg:neg+n] or p)."""
+    D = np.zeros((n, nz))
+    D[:, pos:pos + n] = np.eye(n)
+    c = np.zeros(n)
+    if neg is not None:
+        D[:, neg:neg + n] -= np.eye(n)
+    elif p is not None:
+        c = -np.asarray(p, dtype=float)
+    return D, c
+
+
+def _edge_costs(spec, su: int, n_head: int, dt: float, surrogate: bool, surrogate_point,
+                goal: bool, to_target: bool):
+    """True cost Δt + w||u||² and the surrogate l + δ(||q_u - q_t||² + ||q_v - q_t||²) on z.
+
+    ``q_t`` is the goal copy of the knots when ``goal`` is set, else ``surrogate_point``.
+    """
+    n, sd = spec.n, spec.state_dim
+    nz = su + n + n_head
+    cost = quadratic_on(nz, np.arange(su, su + n), spec.control_weight * np.eye(n), None, dt)
+    if spec.surrogate_delta is None or not surrogate:
         return cost, None
-    p = np.asarray(surrogate_point, dtype=float)
+    o_v = su + n
+    if goal:
+        g_u = sd
+        g_v = o_v + (n if to_target else sd)
+        pieces = [_selector(nz, 0, g_u, n), _selector(nz, o_v, g_v, n)]
+    else:
+        if surrogate_point is None:
+            return cost, None
+        pieces = [_selector(nz, 0, None, n, surrogate_point),
+                  _selector(nz, o_v, None, n, surrogate_point)]
     d = spec.surrogate_delta
     Q = np.array(cost.Q)
     q = np.array(cost.q)
     c = cost.c
-    for idx in (np.arange(n), np.arange(s + n, s + 2 * n)):
-        Q[np.ix_(idx, idx)] += d * np.eye(n)
-        q[idx] += -2 * d * p
-        c += d * float(p @ p)
+    for D, off in pieces:
+        Q += d * D.T @ D
+        q += 2 * d * D.T @ off
+        c += d * float(off @ off)
     return cost, QuadraticCost(Q, q, c)
 
 
@@ -352,7 +376,9 @@ def motion_edge_kwargs(
     *,
     to_target: bool = False,
     intersect: bool = False,
+    surrogate: bool = True,
     surrogate_point=None,
+    goal_in_state: bool = False,
     products: str | None = None,
 ) -> dict:
     """Keyword arguments of :meth:`GraphOfConvexSets.add_edge` for one motion edge.
@@ -365,12 +391,16 @@ def motion_edge_kwargs(
     dt : float
         Duration of the visit.
     to_target : bool
-        Edge into the target vertex (head point is a configuration ``q_t``): the piece ends at
-        ``q_t`` at rest.
+        Edge into the target vertex (head point is a configuration ``q_t``, followed by the
+        goal copy with ``goal_in_state``): the piece ends at ``q_t`` at rest.
     intersect : bool
         The end knot must also lie in the tail region (overlap edges).
+    surrogate : bool
+        Attach the synthesis surrogate (if ``spec.surrogate_delta`` is set).
     surrogate_point : array_like, optional
-        ``q_t`` used in the synthesis surrogate (``None``: no surrogate).
+        Fixed ``q_t`` of the surrogate (ignored with ``goal_in_state``, which uses the goal copy).
+    goal_in_state : bool
+        Knots carry a constant copy ``g`` of the goal configuration after the derivatives.
     products : str, optional
         Per-edge S-procedure products override.
 
@@ -378,32 +408,39 @@ def motion_edge_kwargs(
     -------
     dict
     """
-    n, s = spec.n, spec.state_dim
+    n, sd = spec.n, spec.state_dim
+    ng = n if goal_in_state else 0
+    su = sd + ng
     A, B = _transition(spec, dt)
-    n_head = n if to_target else s
-    nz = s + n + n_head
-    if to_target:
-        dyn = Dynamics(tuple(range(n)), A[:n], B[:n])
-        H = np.zeros((s - n, nz))
-        H[:, :s] = A[n:]
-        H[:, s:s + n] = B[n:]
-        eqs = (H, np.zeros(s - n))
-    else:
-        dyn = Dynamics(tuple(range(s)), A, B)
-        eqs = None
-    cost, sur = _edge_costs(spec, s, n_head, dt, surrogate_point)
+    n_head = n + ng if to_target else su
+    nz = su + n + n_head
+    rows = n if to_target else sd
+    Ad = np.zeros((rows + ng, su))
+    Bd = np.zeros((rows + ng, n))
+    Ad[:rows, :sd] = A[:rows]
+    Bd[:rows] = B[:rows]
+    if ng:
+        Ad[rows:, sd:] = np.eye(n)  # the goal copy is constant
+    dyn = Dynamics(tuple(range(rows + ng)), Ad, Bd)
+    eqs = None
+    if to_target:  # at rest at the end: every derivative of the end state is zero
+        H = np.zeros((sd - n, nz))
+        H[:, :sd] = A[n:]
+        H[:, su:su + n] = B[n:]
+        eqs = (H, np.zeros(sd - n))
+    cost, sur = _edge_costs(spec, su, n_head, dt, surrogate, surrogate_point, goal_in_state,
+                            to_target)
     lim = spec.control_limits
-    kw = dict(
+    return dict(
         cost=cost,
         surrogate_cost=sur,
         edge_var_set=Box(-lim, lim),
-        inequalities=_piece_rows(spec, R_tail, dt, s, nz),
+        inequalities=_piece_rows(spec, R_tail, dt, nz),
         equalities=eqs,
         dynamics=dyn,
         intersect=bool(intersect) and not to_target,
         products=products,
     )
-    return kw
 
 
 def edge_dt(edge: Edge, spec: MotionPlanningSpec) -> float:
@@ -416,8 +453,8 @@ class MotionGraph:
     """A motion-planning graph of convex regions and what is needed to query and check it.
 
     Build with :func:`build_motion_graph`.  ``gcs`` is an ordinary
-    :class:`~gcswalk.GraphOfConvexSets`: region vertices carry knots ``x = (q, q̇[, q̈])``, the
-    target vertex (if any) a configuration ``q_t``.
+    :class:`~gcswalk.GraphOfConvexSets`: region vertices carry knots ``x = (q, q̇[, q̈][, g])``,
+    the target vertex (if any) a configuration ``q_t`` (``(q_t, g)`` with the goal copy ``g``).
 
     Attributes
     ----------
@@ -434,7 +471,10 @@ class MotionGraph:
         ``q_t`` for a fixed-target graph; ``None`` when the target vertex is the whole target
         region (goal-conditioned synthesis, regime A).
     surrogate_point : numpy.ndarray or None
-        The ``q_t`` used in the synthesis surrogate (see :func:`build_motion_graph`).
+        The fixed ``q_t`` used in the synthesis surrogate (see :func:`build_motion_graph`).
+    goal_in_state : bool
+        Knots carry a constant copy ``g`` of the goal configuration (see
+        :func:`build_motion_graph`); queries give it in the source knot.
     """
 
     gcs: GraphOfConvexSets
@@ -445,6 +485,7 @@ class MotionGraph:
     target_region: str | None = None
     target_point: np.ndarray | None = None
     surrogate_point: np.ndarray | None = None
+    goal_in_state: bool = False
     _overrides: dict = field(default_factory=dict, repr=False)
 
     @property
@@ -453,18 +494,53 @@ class MotionGraph:
         return self.target is not None and self.target_point is None
 
     @property
+    def knot_dim(self) -> int:
+        """Dimension of a region knot (``spec.state_dim``, plus ``n`` with the goal copy)."""
+        return self.spec.state_dim + (self.spec.n if self.goal_in_state else 0)
+
+    def query_target(self, q_target=None):
+        """The ``x_target`` to pass to the search or the restriction for a goal ``q_target``.
+
+        ``None`` for a fixed-target graph and with the goal copy (the source knot carries the
+        goal); ``q_target`` otherwise.
+        """
+        if self.goal_in_state or self.target_point is not None or q_target is None:
+            return None
+        return np.asarray(q_target, dtype=float).reshape(-1)
+
+    @property
     def certified(self) -> bool:
         """False when the edges carry a synthesis surrogate (the bound is then not certified)."""
         return not any(e.surrogate_cost is not None for e in self.gcs.edges)
 
-    def source_state(self, q) -> np.ndarray:
-        """The knot ``(q, 0[, 0])`` of a configuration at rest."""
+    def source_state(self, q, q_goal=None) -> np.ndarray:
+        """The knot ``(q, 0[, 0][, q_goal])`` of a configuration at rest.
+
+        ``q_goal`` is required (and only allowed) with the goal copy in the state.
+        """
         q = np.asarray(q, dtype=float).reshape(-1)
-        if q.size != self.spec.n:
-            raise InfeasibleQueryError(
-                f"configuration has {q.size} entries, the robot has {self.spec.n}"
-            )
-        return np.concatenate([q, np.zeros(self.spec.state_dim - self.spec.n)])
+        n = self.spec.n
+        if q.size != n:
+            raise InfeasibleQueryError(f"configuration has {q.size} entries, the robot has {n}")
+        parts = [q, np.zeros(self.spec.state_dim - n)]
+        if self.goal_in_state:
+            if q_goal is None:
+                raise InfeasibleQueryError("this graph carries the goal in the state: give q_goal")
+            g = np.asarray(q_goal, dtype=float).reshape(-1)
+            if g.size != n:
+                raise InfeasibleQueryError(f"goal has {g.size} entries, the robot has {n}")
+            R = self.regions[self.target_region]
+            viol = float(np.max(R.A @ g - R.b))
+            if viol > 1e-6:
+                raise InfeasibleQueryError(
+                    f"goal {np.round(g, 6).tolist()} lies outside the target region "
+                    f"{self.target_region!r} (violation {viol:.3g})"
+                )
+            parts.append(g)
+        elif q_goal is not None:
+            raise InfeasibleQueryError("this graph has no goal in the state; pass the target "
+                                       "to the search as x_target")
+        return np.concatenate(parts)
 
     def regions_containing(self, q, tol: float = 0.0) -> list[str]:
         """Names of the regions containing ``q`` (with slack ``tol``)."""
@@ -491,8 +567,8 @@ class MotionGraph:
             scratch.add_vertex(head, self.gcs.vertex(head).set)
         kw = motion_edge_kwargs(
             self.spec, self.regions[tail], dt, to_target=to_target, intersect=e.intersect,
-            surrogate_point=self.surrogate_point if e.surrogate_cost is not None else None,
-            products=e.products,
+            surrogate=e.surrogate_cost is not None, surrogate_point=self.surrogate_point,
+            goal_in_state=self.goal_in_state, products=e.products,
         )
         new = scratch.add_edge(tail, head, **kw)
         self._overrides[key] = new
@@ -538,6 +614,7 @@ def build_motion_graph(
     overlap_threshold: float = 1e-6,
     prune_target_out_edges: bool = True,
     surrogate_target: str | np.ndarray | None = "center",
+    goal_in_state: bool = False,
     products: str | None = None,
     name: str = "motion",
 ) -> MotionGraph:
@@ -576,7 +653,16 @@ def build_motion_graph(
         act on ``(x_u, u, x_v)`` only, so in the goal-conditioned graph ``q_t`` is replaced by a
         fixed point of the target region: ``"center"`` (Chebyshev centre) or an explicit point.
         In a fixed-target graph the target point itself is used.  ``None`` (or
-        ``spec.surrogate_delta=None``, or no target region with ``"center"``): no surrogate.  Any surrogate voids the certificate.
+        ``spec.surrogate_delta=None``, or no target region with ``"center"``): no surrogate.
+        Any surrogate voids the certificate.  Ignored with ``goal_in_state``.
+    goal_in_state : bool
+        Goal-conditioned graph with the goal in the state: every region knot also carries a
+        constant copy ``g`` of the goal configuration (in the bounding box of the target
+        region), the target vertex is ``{(q, g) : q ∈ R_target, q = g}`` and the surrogate is the
+        authors' ``δ(||q_u - g||² + ||q_v - g||²)`` on the copy.  A potential over
+        ``[1; q; q̇; g]`` is then exactly the regime-A potential ``J_v(x, q_t)``, synthesized in
+        regime C with a zero terminal cost; queries put ``q_t`` in the source knot
+        (:meth:`MotionGraph.source_state`) and give no ``x_target``.
     products : str, optional
         S-procedure products override put on every edge.
     name : str
@@ -602,6 +688,8 @@ def build_motion_graph(
         raise GCSModelError(f"unknown target region {target_region!r}")
     if target_point is not None and target_region is None:
         raise GCSModelError("target_point needs target_region")
+    if goal_in_state and (target_region is None or target_point is not None):
+        raise GCSModelError("goal_in_state needs target_region and no target_point")
     qt = None
     if target_point is not None:
         qt = np.asarray(target_point, dtype=float).reshape(-1)
@@ -612,7 +700,7 @@ def build_motion_graph(
                 f"(violation {viol:.3g})"
             )
     sur = None
-    if spec.surrogate_delta is not None and surrogate_target is not None:
+    if spec.surrogate_delta is not None and surrogate_target is not None and not goal_in_state:
         if qt is not None:
             sur = qt
         elif isinstance(surrogate_target, str):
@@ -630,26 +718,39 @@ def build_motion_graph(
     if spec.order == "jerk":
         a = np.asarray(spec.acceleration_limits)
         vbox.append(Box(-a, a))
+    if goal_in_state:
+        RT = regions[target_region]
+        vbox.append(Box(*RT.bounding_box()))
     for k in names:
         gcs.add_vertex(k, CartesianProduct(regions[k], *vbox))
     if target_region is not None:
-        gcs.add_vertex(target_name, Point(qt) if qt is not None else regions[target_region])
+        if qt is not None:
+            tset = Point(qt)
+        elif goal_in_state:  # {(q, g) : q in R_target, q = g}
+            n = spec.n
+            tset = HPolytope(np.hstack([RT.A, np.zeros_like(RT.A)]), RT.b,
+                             C=np.hstack([np.eye(n), -np.eye(n)]), d=np.zeros(n))
+        else:
+            tset = regions[target_region]
+        gcs.add_vertex(target_name, tset)
     dt = spec.dt
+    common = dict(surrogate_point=sur, surrogate=sur is not None or goal_in_state,
+                  goal_in_state=goal_in_state, products=products)
     for k in names:
-        gcs.add_edge(k, k, **motion_edge_kwargs(spec, regions[k], dt, surrogate_point=sur,
-                                                products=products))
+        gcs.add_edge(k, k, **motion_edge_kwargs(spec, regions[k], dt, **common))
     for a_, b_, _ in named_pairs:
         for u, v in ((a_, b_), (b_, a_)):
             if prune_target_out_edges and u == target_region:
                 continue
             gcs.add_edge(u, v, **motion_edge_kwargs(spec, regions[u], dt, intersect=True,
-                                                    surrogate_point=sur, products=products))
+                                                    **common))
     if target_region is not None:
         gcs.add_edge(target_region, target_name,
                      **motion_edge_kwargs(spec, regions[target_region], dt, to_target=True,
-                                          surrogate_point=sur, products=products))
+                                          **common))
     mg = MotionGraph(gcs, spec, regions, named_pairs,
-                     target_name if target_region is not None else None, target_region, qt, sur)
+                     target_name if target_region is not None else None, target_region, qt, sur,
+                     bool(goal_in_state))
     _REGISTRY[gcs] = mg
     return mg
 
@@ -701,7 +802,8 @@ def sample_trajectory(
     cols: dict[str, list] = {k: [] for k in ("t", "q", "qd", "qdd", "qddd", "step")}
     for i, dt in enumerate(dts):
         tau = np.linspace(0.0, dt, max(int(samples_per_step), 2))
-        q, qd, qdd, qddd = _piece_states(mg.spec, result.trajectory[i], result.edge_values[i], tau)
+        x_u = result.trajectory[i][: mg.spec.state_dim]
+        q, qd, qdd, qddd = _piece_states(mg.spec, x_u, result.edge_values[i], tau)
         for k, v in zip(("t", "q", "qd", "qdd", "qddd", "step"),
                         (t0 + tau, q, qd, qdd, qddd, np.full(tau.size, i))):
             cols[k].append(v)
@@ -809,24 +911,32 @@ def check_motion_limits(
         jv = float(np.max(np.abs(tr["qddd"]) - j)) if spec.order == "jerk" else 0.0
     walk, traj = result.walk, result.trajectory
     K = len(edges)
+    sd = spec.state_dim
     knot = dyn = cp = path = 0.0
     for i, e in enumerate(edges):
         R_tail = mg.regions[e.tail]
-        x_u, u = traj[i], result.edge_values[i]
+        x_u, u = traj[i][:sd], result.edge_values[i]
         knot = max(knot, _viol(R_tail, x_u[:n]))
         A_, B_ = _transition(spec, dts[i])
         end = A_ @ x_u + B_ @ u
         if i == K - 1 and walk[-1] == mg.target:
-            want = np.concatenate([traj[-1][:n], np.zeros(spec.state_dim - n)])
+            want = np.concatenate([traj[-1][:n], np.zeros(sd - n)])
             if mg.target_point is not None:
                 dyn = max(dyn, float(np.max(np.abs(traj[-1] - mg.target_point))))
             if result.x_target is not None:
                 dyn = max(dyn, float(np.max(np.abs(traj[-1] - result.x_target))))
         else:
-            want = traj[i + 1]
+            want = traj[i + 1][:sd]
             knot = max(knot, _viol(mg.regions[e.head], traj[i + 1][:n]))
         knot = max(knot, _viol(R_tail, want[:n]))
         dyn = max(dyn, float(np.max(np.abs(end - want))))
+        if mg.goal_in_state:  # the goal copy is constant and the walk ends at it
+            g0 = traj[0][sd:]
+            nxt = traj[i + 1][n:] if (i == K - 1 and walk[-1] == mg.target) else traj[i + 1][sd:]
+            dyn = max(dyn, float(np.max(np.abs(traj[i][sd:] - g0))),
+                      float(np.max(np.abs(nxt - g0))))
+            if i == K - 1 and walk[-1] == mg.target:
+                dyn = max(dyn, float(np.max(np.abs(traj[-1][:n] - g0))))
         for M in control_point_matrices(spec, dts[i]):
             cp = max(cp, _viol(R_tail, M @ x_u))
         qs = tr["q"][tr["step"] == i]
@@ -925,7 +1035,7 @@ def retime_walk(
     p = default_retime_subset_size(len(walk)) if max_blocks is None else int(max_blocks)
     xs = result.trajectory[0]
     xt = x_target if x_target is not None else result.x_target
-    if xt is None and walk[-1] == mg.target and mg.goal_conditioned:
+    if xt is None and walk[-1] == mg.target and mg.goal_conditioned and not mg.goal_in_state:
         xt = result.trajectory[-1]
     blocks = retime_blocks(walk)
     base = np.full(len(walk) - 1, dt)

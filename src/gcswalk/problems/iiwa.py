@@ -56,6 +56,7 @@ __all__ = [
     "iiwa_regions",
     "iiwa_spec",
     "make_iiwa_queries",
+    "make_planner",
     "plot_iiwa_result",
     "push_up",
     "run_demo",
@@ -316,24 +317,47 @@ def synthesize(motion: MotionGraph | None = None, *, cache_path=None, **override
             return CostToGo.load(cache_path, mg.gcs)
         except (FingerprintMismatchError, OSError, ValueError, KeyError):
             pass  # stale or unreadable cache: synthesize again
-    ctg = synthesize_cost_to_go(mg.gcs, mg.target, push_up=push_up(mg),
-                                options=synthesis_options(**overrides))
+    ctg = _psd_projected(synthesize_cost_to_go(mg.gcs, mg.target, push_up=push_up(mg),
+                                               options=synthesis_options(**overrides)))
     if cache_path is not None:
         ctg.save(cache_path)
     return ctg
 
 
+def _psd_projected(ctg):
+    """Clip slightly negative eigenvalues of inaccurately solved potentials (J stays >= 0).
+
+    An AlmostSolved SDP can return potentials with eigenvalues of order -1e-7, which the
+    search's factorization rejects; the bound is uncertified here anyway (surrogate).
+    """
+    import dataclasses
+    from types import MappingProxyType
+
+    fixed, worst = {}, 0.0
+    for v, P in ctg.potentials.items():
+        lam, V = np.linalg.eigh(0.5 * (P + P.T))
+        worst = min(worst, float(lam.min()))
+        fixed[v] = (V * np.clip(lam, 0.0, None)) @ V.T if lam.min() < 0 else np.asarray(P)
+    if worst >= 0:
+        return ctg
+    for P in fixed.values():
+        P.setflags(write=False)
+    note = f"potentials projected onto the PSD cone (min eigenvalue {worst:.2g})"
+    return dataclasses.replace(ctg, potentials=MappingProxyType(fixed),
+                               message=f"{ctg.message}; {note}" if ctg.message else note)
+
+
 def search_options(motion: MotionGraph | None = None, *, retime: bool = True, **overrides: Any):
     """The search settings of §3.6 as a ``SearchOptions``.
 
-    Greedy driver with backtracking, lookahead ``k = 2``, the §3.5 re-timing as post-process
-    hook (``retime=False`` keeps every visit at ``Δt``).  ``overrides`` replace single fields
-    (e.g. ``lookahead=3`` for the second row).
+    Greedy driver with backtracking, lookahead ``k = 2``, the precomputed k-step feasibility
+    table, the §3.5 re-timing as post-process hook (``retime=False`` keeps every visit at
+    ``Δt``).  ``overrides`` replace single fields (e.g. ``lookahead=3`` for the second row).
     """
     from ..search import SearchOptions
 
     mg = iiwa_graph() if motion is None else motion
-    kw: dict[str, Any] = {"driver": "greedy", "lookahead": 2}
+    kw: dict[str, Any] = {"driver": "greedy", "lookahead": 2, "precompute_k_step_table": True}
     if retime:
         kw["postprocess_hook"] = make_retime_hook(mg)
     kw.update(overrides)
@@ -342,6 +366,32 @@ def search_options(motion: MotionGraph | None = None, *, retime: bool = True, **
 
 def _num(x) -> float | None:
     return None if x is None or not math.isfinite(float(x)) else float(x)
+
+
+_PLANNERS: dict = {}
+
+
+def make_planner(motion: MotionGraph | None = None, ctg=None, options=None):
+    """A :class:`gcswalk.search.WalkPlanner` for many queries on one graph (kept, at most 4).
+
+    The planner builds the k-step feasibility table once (offline, not part of any query's
+    time) and keeps the compiled programs across queries.
+    """
+    from ..search import WalkPlanner
+
+    mg = iiwa_graph() if motion is None else motion
+    opts = options if options is not None else search_options(mg)
+    key = (id(mg.gcs), id(ctg), id(opts))
+    hit = _PLANNERS.get(key)
+    if hit is not None and hit[0] is mg.gcs and hit[1] is ctg and hit[2] is opts:
+        return hit[3]
+    planner = WalkPlanner(mg.gcs, mg.target, ctg, opts)
+    if opts.precompute_k_step_table:
+        planner.build_k_step_table()
+    if len(_PLANNERS) >= 4:
+        _PLANNERS.pop(next(iter(_PLANNERS)))[3].close()
+    _PLANNERS[key] = (mg.gcs, ctg, opts, planner)
+    return planner
 
 
 def run_trial(
@@ -373,15 +423,14 @@ def run_trial(
         solver_s, simulated_parallel_s, num_solves, expansions, verified, limits_ok, limits,
         walk``; ``success`` means solved, verified and within every limit.
     """
-    from ..search import shortest_walk
     from ..verify import verify_walk
 
     mg = iiwa_graph() if motion is None else motion
     opts = search_options(mg) if options is None else options
+    planner = make_planner(mg, ctg, opts)
     xs = query.x_source(mg)
     t0 = time.perf_counter()
-    res = shortest_walk(mg.gcs, query.start, xs, mg.target, np.asarray(query.q_t),
-                        cost_to_go=ctg, options=opts)
+    res = planner.solve(query.start, xs, np.asarray(query.q_t))
     wall = time.perf_counter() - t0
     verified = limits_ok = False
     violations: tuple[str, ...] = ()
