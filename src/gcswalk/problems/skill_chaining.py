@@ -63,6 +63,7 @@ __all__ = [
     "Instance",
     "build_skill_chaining_graph",
     "check_final_arrangement",
+    "default_cache_path",
     "final_arrangement",
     "instance_by_name",
     "layered_spp_baseline",
@@ -647,6 +648,22 @@ def push_up() -> tuple:
     return tuple(PushUp.uniform(source_name(s), weight=1.0 / len(ORDERS)) for s in ORDERS)
 
 
+def default_cache_path(displacement_weight: float = 0.5):
+    """Where :func:`run_demo` caches the cost-to-go by default.
+
+    ``$GCSWALK_CACHE_DIR`` if set, else ``$XDG_CACHE_HOME/gcswalk`` or ``~/.cache/gcswalk``;
+    the file stem is ``skill_chaining_w<weight>`` (``.npz`` + ``.json``).
+    """
+    import os
+    from pathlib import Path
+
+    base = os.environ.get("GCSWALK_CACHE_DIR")
+    if not base:
+        xdg = os.environ.get("XDG_CACHE_HOME")
+        base = str(Path(xdg) / "gcswalk") if xdg else str(Path.home() / ".cache" / "gcswalk")
+    return Path(base) / f"skill_chaining_w{displacement_weight:g}"
+
+
 def synthesize(gcs: GraphOfConvexSets | None = None, *, cache_path=None, **overrides: Any):
     """Synthesize (or load) the cost-to-go of problems.md section 4.5.
 
@@ -655,8 +672,8 @@ def synthesize(gcs: GraphOfConvexSets | None = None, *, cache_path=None, **overr
     gcs : GraphOfConvexSets, optional
         Default: :func:`skill_chaining_graph`.
     cache_path : str or path-like, optional
-        Load the potentials from this file if it exists and matches the graph's fingerprint;
-        otherwise synthesize and save them there.
+        Load the potentials from this file if it exists and matches both the graph's
+        fingerprint and the requested options; otherwise synthesize and save them there.
     **overrides
         Passed to :func:`synthesis_options`.
 
@@ -669,16 +686,32 @@ def synthesize(gcs: GraphOfConvexSets | None = None, *, cache_path=None, **overr
     from ..errors import GCSWalkError
 
     g = skill_chaining_graph() if gcs is None else gcs
+    opts = synthesis_options(**overrides)
     if cache_path is not None:
         try:
-            return CostToGo.load(cache_path, g)
+            ctg = CostToGo.load(cache_path, g)
         except (GCSWalkError, OSError, KeyError):
             pass  # missing, stale or unreadable cache: synthesize again
+        else:
+            if _same_options(ctg.options, opts):
+                return ctg
     ctg = synthesize_cost_to_go(g, TARGET, push_up=push_up(), terminal=terminal_matrix(),
-                                options=synthesis_options(**overrides))
+                                options=opts)
     if cache_path is not None:
+        from pathlib import Path
+
+        Path(cache_path).parent.mkdir(parents=True, exist_ok=True)
         ctg.save(cache_path)
     return ctg
+
+
+def _same_options(a, b) -> bool:
+    """Synthesis options equal up to the ``progress`` and solver ``verbose`` flags."""
+    da, db = a.to_dict(), b.to_dict()
+    for d in (da, db):
+        d.pop("progress", None)
+        d["settings"].pop("verbose", None)
+    return da == db
 
 
 def search_options(**overrides: Any):
@@ -931,7 +964,7 @@ def run_demo(
     seed: int = 0,
     plot=None,
     *,
-    cache_path=None,
+    cache_path="default",
     displacement_weight: float = 0.5,
     zero_heuristic: bool = False,
     lookahead: int | None = None,
@@ -947,8 +980,10 @@ def run_demo(
         Seed of the random instance.
     plot : str or path-like, optional
         Write a Fig. 7-style PNG of the solution there.
-    cache_path : str or path-like, optional
-        Load/save the cost-to-go (see :func:`synthesize`).
+    cache_path : str or path-like or None
+        Load/save the cost-to-go (see :func:`synthesize`); ``"default"`` uses
+        :func:`default_cache_path`, ``None`` always synthesizes.  The synthesis takes minutes
+        (one SDP with 120 edge certificates), so the first demo run is slow.
     displacement_weight : float
         Skill cost factor (0.5 authors, 1 paper).
     zero_heuristic : bool
@@ -969,8 +1004,13 @@ def run_demo(
     inst = instance if isinstance(instance, Instance) else instance_by_name(instance, seed)
     g = (skill_chaining_graph() if displacement_weight == 0.5
          else build_skill_chaining_graph(displacement_weight))
+    if isinstance(cache_path, str) and cache_path == "default":
+        cache_path = default_cache_path(displacement_weight)
+    from pathlib import Path
+
+    cached = cache_path is not None and Path(f"{cache_path}.npz").exists()
     t0 = time.perf_counter()
-    ctg = synthesize(g, cache_path=cache_path)
+    ctg = synthesize(g, cache_path=cache_path, progress=not cached)
     synthesis_wall = time.perf_counter() - t0
     if lookahead is not None:
         search_overrides["lookahead"] = lookahead
@@ -998,6 +1038,7 @@ def run_demo(
             "simulated_parallel_s": trial["simulated_parallel_s"],
             "synthesis_s": _num(getattr(ctg, "build_time", 0.0) + getattr(ctg, "solve_time", 0.0)),
             "synthesis_wall_s": synthesis_wall,
+            "synthesis_from_cache": bool(cached),
         },
         "num_solves": trial["num_solves"],
         "expansions": trial["expansions"],
