@@ -6,7 +6,7 @@ STAMP_CORE := $(VENV)/.stamp-core
 STAMP_TEST := $(VENV)/.stamp-test
 OUT ?= out
 
-.PHONY: demo test lint bench clean
+.PHONY: demo test test-slow lint bench clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -24,9 +24,14 @@ demo: $(STAMP_CORE)
 	mkdir -p $(OUT)
 	$(BIN)/gcswalk demo example1 --plot $(OUT)/example1.png
 
+# The everyday suite (under 10 minutes on 2 cores): everything but the tests marked slow.
 test: $(STAMP_TEST)
 	$(BIN)/ruff check src tests benchmarks
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -m "not slow"
+
+# The long end-to-end tests (syntheses of the big problems, baselines); CI runs them too.
+test-slow: $(STAMP_TEST)
+	$(BIN)/python -m pytest -m slow
 
 lint: $(STAMP_TEST)
 	$(BIN)/ruff check src tests benchmarks
