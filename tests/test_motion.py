@@ -273,3 +273,33 @@ def test_retime_walk_shortens_and_verifies():
     # a literal 0.125 s graph is a configuration change
     fine = maze_graph(dt=0.125)
     assert edge_dt(fine.gcs.edge("A", "A"), fine.spec) == 0.125
+
+
+def test_goal_in_state_graph():
+    from gcswalk.problems.arm_planar import maze_spec
+
+    mg = build_motion_graph(maze_regions(), maze_spec(), target_region="F", goal_in_state=True)
+    g = mg.gcs
+    assert mg.goal_in_state and mg.knot_dim == 6 and mg.query_target(Q_TARGET) is None
+    e = g.edge("A", "B")
+    assert e.z_dim == 6 + 2 + 6
+    # the surrogate is the authors' delta (|q_u - q_t|^2 + |q_v - q_t|^2) on the goal copy
+    z = np.random.default_rng(0).normal(size=e.z_dim)
+    extra = 0.01 * (np.sum((z[:2] - z[4:6]) ** 2) + np.sum((z[8:10] - z[12:14]) ** 2))
+    assert sum(t(z) for t in e.surrogate_cost) - e.cost_value(z) == pytest.approx(extra)
+    et = g.edge("F", "target")
+    zt = np.random.default_rng(1).normal(size=et.z_dim)
+    extra_t = 0.01 * (np.sum((zt[:2] - zt[4:6]) ** 2) + np.sum((zt[8:10] - zt[10:12]) ** 2))
+    assert sum(t(zt) for t in et.surrogate_cost) - et.cost_value(zt) == pytest.approx(extra_t)
+    with pytest.raises(Exception, match="q_goal"):
+        mg.source_state(Q_SOURCE)
+    xs = mg.source_state(Q_SOURCE, Q_TARGET)
+    res = solve_restriction(g, MAZE_WALK, xs)  # no x_target: the copy fixes the end point
+    assert res.success and np.allclose(res.trajectory[-1], np.concatenate([Q_TARGET, Q_TARGET]))
+    assert all(np.allclose(y[4:], Q_TARGET) for y in res.trajectory[:-1])
+    assert check_motion_limits(mg, res).ok and verify_walk(g, res).ok
+    fast = retime_walk(mg, res)
+    assert mg.duration(fast) == pytest.approx(3.375) and verify_walk(g, fast).ok
+    # the same cost as without the copy (the copy only carries the goal)
+    plain = solve_restriction(maze_graph().gcs, MAZE_WALK, maze_graph().source_state(Q_SOURCE))
+    assert res.cost == pytest.approx(plain.cost, rel=1e-6)
