@@ -501,6 +501,7 @@ class Assembler:
 
     def __init__(self) -> None:
         self.n = 0
+        self._dense: np.ndarray | None = None
         self._groups: dict[str, list] = {"zero": [], "nonneg": [], "psd": []}
         self.q: list[tuple[np.ndarray, np.ndarray]] = []
 
@@ -531,13 +532,15 @@ class Assembler:
             self.add("psd", np.arange(k), idx, -scale, np.zeros(k), p)
 
     def add_lmi(self, dim: int, s0: np.ndarray, cols: np.ndarray, coef: np.ndarray,
-                homogeneous: bool = False) -> None:
+                homogeneous: bool = False, dense: np.ndarray | None = None) -> None:
         """``S = S0 + sum_j x[cols_j] S_j >= 0`` given by upper-triangle entries (svec order).
 
         ``s0`` has shape ``(nsv,)`` and ``coef`` shape ``(len(cols), nsv)``.  With
         ``homogeneous`` the block must have the form ``[[lambda0, 0], [0, S']]`` with
-        ``lambda0 >= 0`` and ``S' >= 0`` (the authors' basis; a test-only option).
+        ``lambda0 >= 0`` and ``S' >= 0`` (the authors' basis; a test-only option).  Variables
+        flagged in ``dense`` keep a structurally dense column over the block (explicit zeros).
         """
+        self._dense = dense
         lr, lc, scale = svec_indices(dim)
         if homogeneous:
             sel_zero = np.flatnonzero((lr == 0) & (lc > 0))
@@ -559,7 +562,17 @@ class Assembler:
         if sel.size == 0:
             return
         C = coef[:, sel] * scale[sel]  # (nvars, nrows)
-        vi, ri = np.nonzero(C)
+        mask = C != 0
+        if self._dense is not None:
+            # Potential variables are shared by many certificates; with near-identity lifts
+            # their coefficients are very sparse, so Clarabel's minimum-degree ordering would
+            # eliminate them before the certificate rows and merge all blocks into one dense
+            # core (measured: 242 GFlop per factorization instead of 0.06 on a 120-edge
+            # graph).  Structural entries on the block's diagonal keep their degree high.
+            lr, lc, _ = svec_indices(dim if group == "psd" else 1)
+            diag = np.ones(sel.size, dtype=bool) if group != "psd" else (lr == lc)
+            mask |= self._dense[:, None] & diag[None, :]
+        vi, ri = np.nonzero(mask)
         self.add(group, ri, cols[vi], -C[vi, ri], s0[sel] * scale[sel], dim)
 
     def objective(self, idx: np.ndarray, q: np.ndarray) -> None:
@@ -634,6 +647,7 @@ def certificate_block(
         if vc.size:
             coefs.append(sign * sym_coefficients(F, pi, pj, lr, lc))
             cols.append(vc)
+    npot = sum(c.size for c in cols)
     W = lift.W
     L = W.shape[0]
     mult: list[np.ndarray] = []
@@ -662,6 +676,8 @@ def certificate_block(
         nmult = midx.size
     coef = np.vstack(coefs) if coefs else np.zeros((0, lr.size))
     colv = np.concatenate(cols) if cols else np.zeros(0, dtype=int)
-    asm.add_lmi(D, s0, colv, coef, homogeneous=homogeneous)
+    dense = np.zeros(colv.size, dtype=bool)
+    dense[:npot] = True
+    asm.add_lmi(D, s0, colv, coef, homogeneous=homogeneous, dense=dense)
     return nmult
 
