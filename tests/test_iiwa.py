@@ -60,10 +60,17 @@ def test_graph_sizes():
     assert g.successors("RB") == ("RB", TARGET)  # the overlap edge RB -> ARB is removed
     assert g.predecessors(TARGET) == ("RB",)
     assert all(g.has_edge(v, v) for v in REGION_NAMES)
+    # knots (q, qd, q_t) with a constant goal copy; the target is {(q, g) : q in RB, q = g}
     e = g.edge("ARB", "RB")
-    assert e.intersect and e.z_dim == 14 + 7 + 14 and e.surrogate_cost is not None
-    assert g.vertex(TARGET).set.dim == 7 and not g.vertex(TARGET).set.is_point  # regime A
-    assert not iiwa_graph().certified
+    assert e.intersect and e.z_dim == 21 + 7 + 21 and e.surrogate_cost is not None
+    T = g.vertex(TARGET).set
+    assert T.dim == 14 and T.C.shape == (7, 14) and not T.is_point
+    assert not iiwa_graph().certified and iiwa_graph().goal_in_state
+    # the literal regime-A graph: 14-D knots, target vertex set = RB
+    lit = iiwa_graph(goal_in_state=False)
+    assert lit.gcs.edge("ARB", "RB").z_dim == 14 + 7 + 14
+    assert lit.gcs.vertex(TARGET).set is lit.regions["RB"]
+    assert (len(lit.gcs.vertices), len(lit.gcs.edges)) == (17, 54)
 
 
 def test_iiwa14_limits():
@@ -102,7 +109,7 @@ def test_fixed_walk_knots_limits_and_retiming():
     mg = iiwa_graph()
     q = make_iiwa_queries(0)[0]
     xs = q.x_source(mg)
-    res = solve_restriction(mg.gcs, WALK, xs, q.q_t)
+    res = solve_restriction(mg.gcs, WALK, xs, q.x_target(mg))
     assert res.success and mg.duration(res) == pytest.approx(2.5)
     rep = check_motion_limits(mg, res)
     assert rep.ok
@@ -114,13 +121,17 @@ def test_fixed_walk_knots_limits_and_retiming():
             assert np.max(R.A @ res.trajectory[i + 1][:7] - R.b) <= 1e-6 or WALK[i + 1] == TARGET
         R = regions[WALK[i]]
         assert np.max(R.A @ res.trajectory[i][:7] - R.b) <= 1e-6
-    assert np.allclose(res.trajectory[-1], q.q_t)
+    assert np.allclose(res.trajectory[-1][:7], q.q_t)
     assert verify_walk(mg.gcs, res, x_source=xs).ok
+    # the literal regime-A graph gives the same trajectory with x_target = q_t
+    lit = iiwa_graph(goal_in_state=False)
+    r_lit = solve_restriction(lit.gcs, WALK, q.x_source(lit), q.x_target(lit))
+    assert r_lit.success and r_lit.cost == pytest.approx(res.cost, rel=1e-5)
     # knot-only containment: a middle control point leaves its region (problems.md §3.4)
     assert rep.control_point_violation > 1e-3 and not rep.control_points_checked
     # one visit fewer of ARB is infeasible
     shorter = (*(v for v, k in WALK_COUNTS for _ in range(k - (v == "ARB"))), TARGET)
-    assert not solve_restriction(mg.gcs, shorter, xs, q.q_t).success
+    assert not solve_restriction(mg.gcs, shorter, xs).success
     # re-timing (p = 2 for 11 knots): one block starts with a 0.125 s step
     fast = retime_walk(mg, res)
     assert mg.duration(fast) == pytest.approx(2.375)
@@ -134,9 +145,9 @@ def test_control_point_containment_fixed_walk():
     q = make_iiwa_queries(0)[0]
     xs = q.x_source(mg)
     # knot-only's 10-visit walk is infeasible when the control points must stay inside
-    assert not solve_restriction(mg.gcs, WALK, xs, q.q_t).success
+    assert not solve_restriction(mg.gcs, WALK, xs).success
     walk = ("LS_T",) * 3 + ("ALBT",) * 3 + ("FRS5",) * 3 + ("ARB",) * 3 + ("RB",) * 2 + (TARGET,)
-    res = solve_restriction(mg.gcs, walk, xs, q.q_t)
+    res = solve_restriction(mg.gcs, walk, xs)
     assert res.success
     rep = check_motion_limits(mg, res)
     assert rep.ok and rep.control_points_checked and rep.control_point_violation <= 1e-6
@@ -144,6 +155,6 @@ def test_control_point_containment_fixed_walk():
     for i in range(len(walk) - 1):
         R = mg.regions[walk[i]]
         for M in control_point_matrices(mg.spec, dts[i]):
-            assert np.max(R.A @ (M @ res.trajectory[i]) - R.b) <= 1e-6
+            assert np.max(R.A @ (M @ res.trajectory[i][:14]) - R.b) <= 1e-6
     assert rep.path_violation <= 1e-6  # the whole quadratic piece is inside (convex hull)
     assert verify_walk(mg.gcs, res, x_source=xs).ok

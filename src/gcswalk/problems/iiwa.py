@@ -4,12 +4,19 @@ Sixteen IRIS regions in the 7-D joint space (shelves, bins and connectors, the p
 ``gcswalk/data/iiwa_shelves_bins_regions.yaml``), 19 overlapping pairs, 54 edges.  Each edge
 traversal is one visit of its tail region: a constant acceleration held for ``Δt = 0.25 s``
 (:mod:`gcswalk.motion`), then the walk is re-timed with 0.125 s steps (§3.5).  The cost-to-go is
-goal-conditioned toward the right bin ``RB`` (regime A), PSD quadratic, without S-procedure
-products, with the surrogate ``δ = 0.01`` -- so its lower bound is **not certified**.
+goal-conditioned toward the right bin ``RB``, PSD quadratic over ``[1; q; q̇; q_t]``, without
+S-procedure products, with the surrogate ``l + δ(||q_u - q_t||² + ||q_v - q_t||²)``,
+``δ = 0.01`` -- so its lower bound is **not certified**.
 
-Surrogate placement: graph edge costs act on ``(x_u, a, x_v)`` only, so the surrogate's
-``q_t`` is the Chebyshev centre of ``RB`` in the goal-conditioned graph (the exact ``q_t`` in a
-fixed-target graph built with ``target_point``).
+How the goal enters (``goal_in_state``, the default): graph edge costs act on ``(x_u, a, x_v)``
+only, so every knot carries a constant copy of ``q_t`` (``x = (q, q̇, q_t)``, 21-D) and the
+surrogate is an ordinary edge cost.  A potential over ``[1; x]`` is then exactly the regime-A
+potential ``J_v(q, q̇, q_t)`` (22 × 22, the sizes of §3.4); it is synthesized in regime C with a
+zero terminal cost, the push-up moments being uniform over ``R_v ×`` velocity box ``× RB``.
+``goal_in_state=False`` gives the literal regime-A graph (14-D knots, target vertex ``RB``);
+its surrogate can then only use a fixed point (the Chebyshev centre of ``RB``), which puts the
+minimum of every potential at that point instead of at the query's target -- the search then
+stalls in ``RB`` when ``q_t`` is far from the centre.
 """
 
 from __future__ import annotations
@@ -64,6 +71,7 @@ __all__ = [
     "search_options",
     "synthesis_options",
     "synthesize",
+    "terminal_matrix",
 ]
 
 #: Region names in file order (problems.md §3.1).
@@ -140,6 +148,7 @@ def build_iiwa_graph(
     target_region: str | None = TARGET_REGION,
     target_point=None,
     *,
+    goal_in_state: bool = True,
     spec: MotionPlanningSpec | None = None,
     **spec_overrides: Any,
 ) -> MotionGraph:
@@ -152,8 +161,11 @@ def build_iiwa_graph(
         leaving the target region are removed).  ``None``: the query-independent graph
         (16 vertices, 38 overlap edges + 16 self-loops = 54 edges).
     target_point : array_like, optional
-        Fixed target configuration (target vertex = the point); default: the target vertex set
-        is the whole target region (goal-conditioned, regime A).
+        Fixed target configuration (target vertex = the point); default: goal-conditioned.
+    goal_in_state : bool
+        Goal-conditioned graphs: carry ``q_t`` in every knot (default, see the module notes);
+        ``False`` makes the target vertex set the region itself (literal regime A).  Ignored
+        for a fixed target or without a target region.
     spec : MotionPlanningSpec, optional
         Default :func:`iiwa_spec` with ``spec_overrides``.
 
@@ -165,20 +177,23 @@ def build_iiwa_graph(
         spec = iiwa_spec(**spec_overrides)
     elif spec_overrides:
         spec = spec.replace(**spec_overrides)
+    goal = bool(goal_in_state) and target_region is not None and target_point is None
     return build_motion_graph(
         iiwa_regions(), spec, target_region=target_region, target_point=target_point,
-        target_name=TARGET, pairs=iiwa_overlap_pairs(), name="iiwa",
+        target_name=TARGET, pairs=iiwa_overlap_pairs(), goal_in_state=goal, name="iiwa",
     )
 
 
-@functools.lru_cache(maxsize=4)
-def _cached_graph(contain_control_points: bool, order: str) -> MotionGraph:
-    return build_iiwa_graph(contain_control_points=contain_control_points, order=order)
+@functools.lru_cache(maxsize=8)
+def _cached_graph(contain_control_points: bool, order: str, goal_in_state: bool) -> MotionGraph:
+    return build_iiwa_graph(contain_control_points=contain_control_points, order=order,
+                            goal_in_state=goal_in_state)
 
 
-def iiwa_graph(contain_control_points: bool = False, order: str = "acceleration") -> MotionGraph:
+def iiwa_graph(contain_control_points: bool = False, order: str = "acceleration",
+               goal_in_state: bool = True) -> MotionGraph:
     """The goal-conditioned graph toward ``RB`` with the default spec (built once, cached)."""
-    return _cached_graph(bool(contain_control_points), order)
+    return _cached_graph(bool(contain_control_points), order, bool(goal_in_state))
 
 
 # ------------------------------------------------------------------------------------ queries
@@ -208,8 +223,12 @@ class IiwaQuery:
         return f"{self.start}-{self.index % 100:02d}"
 
     def x_source(self, motion: MotionGraph) -> np.ndarray:
-        """The source knot ``(q_s, 0)`` (``(q_s, 0, 0)`` for the jerk order)."""
-        return motion.source_state(self.q_s)
+        """The source knot ``(q_s, 0[, 0][, q_t])`` (``q_t`` with the goal in the state)."""
+        return motion.source_state(self.q_s, self.q_t if motion.goal_in_state else None)
+
+    def x_target(self, motion: MotionGraph) -> np.ndarray | None:
+        """What the search takes as ``x_target`` (``None`` with the goal in the state)."""
+        return motion.query_target(self.q_t)
 
     def __iter__(self):  # unpack as (q_s, q_t)
         return iter((self.q_s, self.q_t))
@@ -266,26 +285,63 @@ def make_iiwa_queries(seed: int = 0, n_per_shelf: int = 33) -> list[IiwaQuery]:
 
 
 # ------------------------------------------------------------------------------------ synthesis
-def synthesis_options(**overrides: Any):
+def synthesis_options(motion: MotionGraph | None = None, **overrides: Any):
     """The synthesis settings of §3.6 as a ``SynthesisOptions``.
 
-    Regime (A) (goal-conditioned), no S-procedure products, PSD quadratic potentials, polytope
-    moments by hit-and-run sampling.
+    Goal-conditioned potentials (regime A; with the goal in the state this is regime C over
+    the augmented knot), no S-procedure products, PSD quadratic potentials, polytope moments by
+    hit-and-run sampling (20,000 samples, seed 0), Clarabel's supernodal ``faer`` LDL (about
+    25 times faster per iteration than ``qdldl`` on this SDP).
     """
     from ..costtogo import SynthesisOptions
 
-    kw: dict[str, Any] = {"goal_conditioned": True, "products": "none",
-                          "potential_type": "psd", "moments": "sampling"}
+    mg = iiwa_graph() if motion is None else motion
+    kw: dict[str, Any] = {"goal_conditioned": not mg.goal_in_state, "products": "none",
+                          "potential_type": "psd", "moments": "sampling",
+                          "linear_solver": "faer"}
     kw.update(overrides)
     return SynthesisOptions(**kw)
 
 
-def push_up(motion: MotionGraph | None = None) -> tuple:
-    """Push-up entries: every region vertex, uniform over ``R_v ×`` velocity box (weight 1)."""
+def push_up(motion: MotionGraph | None = None, num_samples: int = 20_000, seed: int = 0) -> tuple:
+    """Push-up entries: every region vertex, weight 1.
+
+    ``x`` uniform over ``R_v ×`` velocity box and, independently, ``q_t`` uniform over ``RB``
+    (sampled moments; with the goal in the state they are passed as custom moments of the
+    augmented knot, since its vertex set only bounds the copy by the box around ``RB``).
+    """
     from ..costtogo import PushUp
 
     mg = iiwa_graph() if motion is None else motion
-    return tuple(PushUp.uniform(name) for name in mg.regions)
+    if not mg.goal_in_state:
+        return tuple(PushUp.uniform(name) for name in mg.regions)
+    from .._moments import uniform_moments
+    from ..sets import Box, CartesianProduct
+
+    v = np.asarray(mg.spec.velocity_limits)
+    boxes = [Box(-v, v)]
+    if mg.spec.order == "jerk":
+        a = np.asarray(mg.spec.acceleration_limits)
+        boxes.append(Box(-a, a))
+    mt, St = uniform_moments(mg.regions[mg.target_region], method="sampling",
+                             num_samples=num_samples, seed=seed)
+    out = []
+    for name, R in mg.regions.items():
+        mx, Sx = uniform_moments(CartesianProduct(R, *boxes), method="sampling",
+                                 num_samples=num_samples, seed=seed)
+        m = np.concatenate([mx, mt])
+        S = np.block([[Sx, np.outer(mx, mt)], [np.outer(mt, mx), St]])
+        out.append(PushUp.moments(name, m, S))
+    return tuple(out)
+
+
+def terminal_matrix(motion: MotionGraph | None = None) -> np.ndarray | None:
+    """Zero terminal cost over ``[1; q_t; g]`` with the goal in the state (else ``None``)."""
+    mg = iiwa_graph() if motion is None else motion
+    if not mg.goal_in_state:
+        return None
+    k = 1 + mg.gcs.vertex(mg.target).set.dim
+    return np.zeros((k, k))
 
 
 def synthesize(motion: MotionGraph | None = None, *, cache_path=None, **overrides: Any):
@@ -317,8 +373,9 @@ def synthesize(motion: MotionGraph | None = None, *, cache_path=None, **override
             return CostToGo.load(cache_path, mg.gcs)
         except (FingerprintMismatchError, OSError, ValueError, KeyError):
             pass  # stale or unreadable cache: synthesize again
-    ctg = _psd_projected(synthesize_cost_to_go(mg.gcs, mg.target, push_up=push_up(mg),
-                                               options=synthesis_options(**overrides)))
+    ctg = _psd_projected(synthesize_cost_to_go(
+        mg.gcs, mg.target, push_up=push_up(mg), terminal=terminal_matrix(mg),
+        options=synthesis_options(mg, **overrides)))
     if cache_path is not None:
         ctg.save(cache_path)
     return ctg
@@ -430,7 +487,7 @@ def run_trial(
     planner = make_planner(mg, ctg, opts)
     xs = query.x_source(mg)
     t0 = time.perf_counter()
-    res = planner.solve(query.start, xs, np.asarray(query.q_t))
+    res = planner.solve(query.start, xs, query.x_target(mg))
     wall = time.perf_counter() - t0
     verified = limits_ok = False
     violations: tuple[str, ...] = ()
