@@ -183,18 +183,12 @@ needs_search = pytest.mark.skipif(
 def ctg(request):
     """The cost-to-go of problems.md section 4.5, cached in pytest's cache directory.
 
-    The SDP (120 edge certificates, 56,544 product multipliers) takes 13-16 minutes with
-    Clarabel on two shared cores, far over this file's time budget.  So the synthesis runs only
-    when ``GCSWALK_SLOW_SYNTHESIS=1`` is set; the result is saved in ``.pytest_cache`` and later
-    runs load it (the graph fingerprint is checked).  ``GCSWALK_SKILL_CTG=<path>`` points at a
-    cost-to-go saved by ``CostToGo.save``/``sc.synthesize(cache_path=...)`` instead.
+    The SDP (120 edge certificates, 56,544 product multipliers) takes about 40 s with Clarabel on
+    two shared cores; later runs load the saved potentials (graph fingerprint and options are
+    checked).  ``GCSWALK_SKILL_CTG=<path>`` points at another saved cost-to-go.
     """
     env = os.environ.get("GCSWALK_SKILL_CTG")
     path = Path(env) if env else request.config.cache.mkdir("gcswalk-skill-chaining") / "ctg"
-    have = path.with_name(path.name + ".npz").exists()
-    if not have and not os.environ.get("GCSWALK_SLOW_SYNTHESIS"):
-        pytest.skip("V-B synthesis takes >10 min with Clarabel; set GCSWALK_SLOW_SYNTHESIS=1 "
-                    "(cached in .pytest_cache afterwards) or GCSWALK_SKILL_CTG=<saved ctg>")
     return sc.synthesize(sc.skill_chaining_graph(), cache_path=path)
 
 
