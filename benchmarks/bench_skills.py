@@ -65,11 +65,20 @@ def _fmt(s: dict[str, float | None], digits: int = 2) -> str:
     return f"{s['median']:.{digits}f} ({s['p90']:.{digits}f})"
 
 
-def run_queries(instances, ctg, options, label: str, *, verbose: bool = False) -> list[dict]:
-    """Run :func:`gcswalk.problems.skill_chaining.run_trial` on every instance."""
+def run_queries(instances, ctg, options, label: str, *, shared_graph: bool = False,
+                verbose: bool = False) -> list[dict]:
+    """Run :func:`gcswalk.problems.skill_chaining.run_trial` on every instance.
+
+    Without ``shared_graph`` every query gets a freshly built (identical) graph, so the search's
+    per-graph cache of compiled programs starts cold and is freed after the query: that cache is
+    unbounded (a 1000-expansion query holds ~4 GB) and shared across queries it exhausted 24 GB
+    within 42 queries.  Building the graph is outside the query's timing.
+    """
     out = []
     for k, inst in enumerate(instances):
-        rec = sc.run_trial(inst, ctg, options)
+        g = sc.skill_chaining_graph() if shared_graph else sc.build_skill_chaining_graph()
+        rec = sc.run_trial(inst, ctg, options, gcs=g)
+        del g
         out.append(rec)
         if verbose:
             print(f"  [{label} {k + 1}/{len(instances)}] {rec['status']:>16} "
@@ -114,6 +123,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--spp-trials", type=int, default=3, help="SPP queries (0 to skip)")
     ap.add_argument("--spp-time-limit", type=float, default=60.0, help="per SPP query (s)")
     ap.add_argument("--spp-layers", type=int, default=sc.SPP_LAYERS)
+    ap.add_argument("--shared-graph", action="store_true",
+                    help="reuse one graph (and the search's program cache) across queries; "
+                         "the cache is unbounded, watch the memory")
     ap.add_argument("--json", default=None, help="write all records and summaries here")
     ap.add_argument("-v", "--verbose", action="store_true")
     args = ap.parse_args(argv)
@@ -125,6 +137,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     synth_wall = time.perf_counter() - t0
     report: dict[str, Any] = {
         "problem": "skill-chaining",
+        "shared_graph": bool(args.shared_graph),
         "graph": {"vertices": len(g.vertices), "edges": len(g.edges)},
         "synthesis": {"wall_s": synth_wall,
                       "build_s": getattr(ctg, "build_time", None),
@@ -137,13 +150,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     limits = [args.backtracking_limit] + ([4, 6] if args.sweep else [])
     for bl in dict.fromkeys(limits):
         opts = sc.search_options(backtracking_limit=bl, **common)
-        recs = run_queries(instances, ctg, opts, f"swp bl={bl}", verbose=args.verbose)
+        recs = run_queries(instances, ctg, opts, f"swp bl={bl}", shared_graph=args.shared_graph,
+                           verbose=args.verbose)
         report["runs"][f"swp_bl{bl}"] = {"summary": summarize(recs), "trials": recs}
     n_abl = args.trials if args.ablation_trials is None else args.ablation_trials
     if n_abl:
         opts = sc.search_options(zero_heuristic=True, max_expansions=args.ablation_budget,
                                  **{**common, "time_limit": args.ablation_time_limit})
-        recs = run_queries(instances[:n_abl], ctg, opts, "zero-h", verbose=args.verbose)
+        recs = run_queries(instances[:n_abl], ctg, opts, "zero-h",
+                           shared_graph=args.shared_graph, verbose=args.verbose)
         report["runs"]["zero_heuristic"] = {"summary": summarize(recs), "trials": recs}
     if args.spp_trials:
         if sc.spp_available():
