@@ -116,7 +116,7 @@ def test_load_regions_yaml_roundtrip(tmp_path):
 
 # ------------------------------------------------------------------------------------ graph
 def test_maze_graph_structure():
-    mg = maze_graph()
+    mg = maze_graph(surrogate_delta=0.01)
     g = mg.gcs
     assert (len(g.vertices), len(g.edges)) == (8, 20)
     assert all(g.has_edge(k, k) for k in mg.regions)
@@ -137,8 +137,9 @@ def test_maze_graph_structure():
     assert sur == pytest.approx(0.25 + 1e-4 * a @ a + extra)
     et = g.edge("F", "target")
     assert et.n_head == 2 and et.H.shape == (2, 4 + 2 + 2)
-    # a graph without a surrogate is certified; goal-conditioned graph has the region as target
-    assert maze_graph(surrogate_delta=None).certified
+    # a graph without a surrogate (the default) is certified; goal-conditioned graph has the
+    # region as target
+    assert maze_graph().certified
     gc = maze_graph(None)
     assert gc.goal_conditioned and gc.gcs.vertex("target").set is gc.regions["F"]
 
@@ -278,7 +279,8 @@ def test_retime_walk_shortens_and_verifies():
 def test_goal_in_state_graph():
     from gcswalk.problems.arm_planar import maze_spec
 
-    mg = build_motion_graph(maze_regions(), maze_spec(), target_region="F", goal_in_state=True)
+    mg = build_motion_graph(maze_regions(), maze_spec(surrogate_delta=0.01), target_region="F",
+                            goal_in_state=True)
     g = mg.gcs
     assert mg.goal_in_state and mg.knot_dim == 6 and mg.query_target(Q_TARGET) is None
     e = g.edge("A", "B")

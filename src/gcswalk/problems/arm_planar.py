@@ -4,10 +4,15 @@ The same builder as the iiwa problem (:mod:`gcswalk.motion`) on seven overlappin
 boxes in the plane: a snake-shaped corridor from the bottom-left to the top, plus a narrow
 vertical shortcut.  Knots ``(q, q̇)`` per visit, a constant acceleration held for
 ``Δt = 0.25 s``, minimum-time cost ``Δt + 1e-4 ||a||²``, zero velocity at both ends, re-timing
-with 0.125 s steps.  The plot mimics Fig. 6 of the paper: the path is red where the
-acceleration limit is violated, green where the acceleration is within 5 % of its limit, yellow
-where the velocity is within 5 % of its limit and blue otherwise, next to a velocity /
-acceleration profile.
+with 0.125 s steps.  The sets are small boxes, so the cost-to-go uses all S-procedure products
+and no surrogate: its lower bound is certified.  The search re-optimizes the whole prefix from
+the start at every expansion (``prefix_reoptimization``): with plain k = 2 lookahead the greedy
+search freezes states at the potential's minimum and fails on most random queries of this
+maze (2 of 10 in our runs; 10 of 10 with prefix re-optimization).
+
+The plot mimics Fig. 6 of the paper: the path is red where the acceleration limit is violated,
+green where the acceleration is within 5 % of its limit, yellow where the velocity is within 5 %
+of its limit and blue otherwise, next to a velocity / acceleration profile.
 """
 
 from __future__ import annotations
@@ -81,14 +86,15 @@ def maze_regions() -> dict[str, HPolytope]:
 def maze_spec(**overrides: Any) -> MotionPlanningSpec:
     """The point robot's :class:`~gcswalk.motion.MotionPlanningSpec` (``Δt = 0.25 s``).
 
-    ``overrides`` replace single fields (``contain_control_points=True``, ``order="jerk"``,
-    ``surrogate_delta=None``, ...).  The jerk limits are ``a_max² / v_max``.
+    No synthesis surrogate by default (certified bound).  ``overrides`` replace single fields
+    (``contain_control_points=True``, ``order="jerk"``, ``surrogate_delta=0.01``, ...).  The
+    jerk limits are ``a_max² / v_max``.
     """
     kw: dict[str, Any] = {
         "velocity_limits": VELOCITY_LIMITS, "acceleration_limits": ACCELERATION_LIMITS,
         "jerk_limits": ACCELERATION_LIMITS**2 / VELOCITY_LIMITS, "dt": 0.25,
         "order": "acceleration", "contain_control_points": False, "control_weight": 1e-4,
-        "surrogate_delta": 0.01,
+        "surrogate_delta": None,
     }
     kw.update(overrides)
     return MotionPlanningSpec(**kw)
@@ -150,10 +156,10 @@ def synthesize(motion: MotionGraph, **overrides: Any):
 
 
 def search_options(motion: MotionGraph, *, retime: bool = True, **overrides: Any):
-    """Greedy search, lookahead 2, re-timing hook (``retime=False`` to skip it)."""
+    """Greedy search, lookahead 2, prefix re-optimization, re-timing hook (``retime=False``)."""
     from ..search import SearchOptions
 
-    kw: dict[str, Any] = {"driver": "greedy", "lookahead": 2}
+    kw: dict[str, Any] = {"driver": "greedy", "lookahead": 2, "prefix_reoptimization": True}
     if retime:
         kw["postprocess_hook"] = make_retime_hook(motion)
     kw.update(overrides)
@@ -333,7 +339,7 @@ def run_demo(
     random: bool = False,
     contain_control_points: bool = False,
     retime: bool = True,
-    certified: bool = False,
+    surrogate_delta: float | None = None,
     **search_overrides: Any,
 ) -> dict[str, Any]:
     """Synthesize, search, verify and report one maze query (``gcswalk demo arm-planar``).
@@ -350,8 +356,9 @@ def run_demo(
         Keep the middle Bézier control point of every piece in its region too.
     retime : bool
         Apply the 0.25 s -> 0.125 s re-timing.
-    certified : bool
-        Synthesize without the surrogate (a certified lower bound; all products supply shape).
+    surrogate_delta : float, optional
+        Use the synthesis surrogate ``δ(||q_u - q_t||² + ||q_v - q_t||²)`` (the bound is then
+        not certified); default none: a certified lower bound.
     **search_overrides
         Passed to :func:`search_options`.
 
@@ -364,10 +371,8 @@ def run_demo(
         ``plot`` when a picture was written.
     """
     qs, qt = random_query(seed) if random else (Q_SOURCE, Q_TARGET)
-    overrides: dict[str, Any] = {"contain_control_points": contain_control_points}
-    if certified:
-        overrides["surrogate_delta"] = None
-    mg = maze_graph(qt, **overrides)
+    mg = maze_graph(qt, contain_control_points=contain_control_points,
+                    surrogate_delta=surrogate_delta)
     t0 = time.perf_counter()
     ctg = synthesize(mg)
     synthesis_wall = time.perf_counter() - t0
@@ -386,6 +391,7 @@ def run_demo(
         "duration": trial["duration"],
         "lower_bound": trial["lower_bound"],
         "lower_bound_certified": trial["lower_bound_certified"],
+        "gap": _num(res.gap),
         "verified": trial["verified"],
         "limits_ok": trial["limits_ok"],
         "limits": trial["limits"],
