@@ -980,6 +980,7 @@ def retime_walk(
     simulated_cores: int = 16,
     exhaustive: bool = False,
     accumulate: bool = True,
+    n_workers: int = 1,
 ) -> WalkResult:
     """Re-time a solved walk by shortening the first step of some blocks (problems.md §3.5).
 
@@ -1014,6 +1015,8 @@ def retime_walk(
         Report timings and counters of the input plus the re-solves (default).  ``False``
         reports the re-solves only (what a search post-process hook must return, since the
         search adds them to its own counters).
+    n_workers : int
+        Threads solving one round's schedules in parallel (Clarabel releases the GIL).
 
     Returns
     -------
@@ -1043,31 +1046,49 @@ def retime_walk(
     solver_s, build_s, times, n_solves = 0.0, 0.0, [], 0
     round_times: list[float] = []
     sizes = range(min(p, len(blocks)), 0, -1)
-    for k in sizes:
-        # every subset of k blocks gives the same duration base - k (dt - fine): solve the
-        # subsets of the largest size first and stop at the first size with a feasible one
-        round_best = None
-        for S in itertools.combinations(range(len(blocks)), k):
-            dts = base.copy()
-            for b in S:
-                dts[blocks[b][0]] = fine
-            edges = [mg.edge_with_dt(walk[i], walk[i + 1], dts[i]) for i in range(len(dts))]
-            r = solve_restriction(gcs, walk, xs, xt, edges=edges,
-                                  settings=settings or FINAL_SETTINGS)
-            n_solves += 1
-            solver_s += r.timings.solver_s
-            build_s += r.timings.build_s
-            times.append(r.timings.solver_s)
-            if r.success and (round_best is None or r.cost < round_best.cost):
-                round_best = r
-        round_times.append(max(times[-math.comb(len(blocks), k):]))
-        if round_best is not None:
-            if mg.duration(round_best) < best_key[0] - 1e-9 or (
-                mg.duration(round_best) <= best_key[0] + 1e-9 and round_best.cost < best_key[1]
-            ):
-                best, best_key = round_best, (mg.duration(round_best), round_best.cost)
-            if not exhaustive:
-                break
+    cache: dict = {}  # programs of this call only (each schedule is a new program)
+
+    def solve(edges):
+        return solve_restriction(gcs, walk, xs, xt, edges=edges,
+                                 settings=settings or FINAL_SETTINGS, cache=cache)
+
+    pool = None
+    if n_workers > 1:
+        from concurrent.futures import ThreadPoolExecutor  # Clarabel releases the GIL
+
+        pool = ThreadPoolExecutor(n_workers)
+    try:
+        for k in sizes:
+            # every subset of k blocks gives the same duration base - k (dt - fine): solve the
+            # subsets of the largest size first and stop at the first size with a feasible one
+            round_best = None
+            schedules = []
+            for S in itertools.combinations(range(len(blocks)), k):
+                dts = base.copy()
+                for b in S:
+                    dts[blocks[b][0]] = fine
+                schedules.append([mg.edge_with_dt(walk[i], walk[i + 1], dts[i])
+                                  for i in range(len(dts))])
+            results = list(pool.map(solve, schedules)) if pool else [solve(e) for e in schedules]
+            for r in results:  # in subset order, so the choice is deterministic
+                n_solves += 1
+                solver_s += r.timings.solver_s
+                build_s += r.timings.build_s
+                times.append(r.timings.solver_s)
+                if r.success and (round_best is None or r.cost < round_best.cost):
+                    round_best = r
+            round_times.append(max(times[-len(schedules):]))
+            if round_best is not None:
+                d_best = mg.duration(round_best)
+                if d_best < best_key[0] - 1e-9 or (
+                    d_best <= best_key[0] + 1e-9 and round_best.cost < best_key[1]
+                ):
+                    best, best_key = round_best, (d_best, round_best.cost)
+                if not exhaustive:
+                    break
+    finally:
+        if pool is not None:
+            pool.shutdown()
     rounds = sum(math.ceil(math.comb(len(blocks), k) / simulated_cores) * rt
                  for k, rt in zip(sizes, round_times))
     t, s = result.timings, result.stats
