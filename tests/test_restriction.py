@@ -99,3 +99,13 @@ def test_terminal_cost():
     r = solve_restriction(g, ["s", "a"], [0.0], terminal=T)
     np.testing.assert_allclose(r.trajectory[1], [0.5], atol=1e-6)
     assert r.cost == pytest.approx(0.25, abs=1e-6)  # the reported cost excludes the terminal term
+
+
+def test_program_cache_is_bounded_lru():
+    from gcswalk.restriction import ProgramCache
+
+    c = ProgramCache(maxsize=2)
+    c["a"], c["b"] = 1, 2
+    assert c.get("a") == 1  # a is now the most recent
+    c["c"] = 3
+    assert list(c) == ["a", "c"]

@@ -18,7 +18,7 @@ import numpy as np
 
 from ._conic import SolverSettings, Status
 from .graph import GraphOfConvexSets
-from .restriction import compile_walk
+from .restriction import ProgramCache, compile_walk
 
 __all__ = ["BatchResult", "Executor", "make_executor"]
 
@@ -57,7 +57,7 @@ class Executor:
 
     def __init__(self, gcs: GraphOfConvexSets, cache: dict | None = None) -> None:
         self.gcs = gcs
-        self.cache = {} if cache is None else cache
+        self.cache = ProgramCache() if cache is None else cache
 
     def map(self, tasks: list[Task]) -> list[BatchResult]:
         """Solve every task; results in task order."""
@@ -87,13 +87,13 @@ class ThreadExecutor(Executor):
 
 
 _WORKER_GCS: GraphOfConvexSets | None = None
-_WORKER_CACHE: dict = {}
+_WORKER_CACHE: dict = ProgramCache()
 
 
 def _worker_init(gcs: GraphOfConvexSets) -> None:
     global _WORKER_GCS, _WORKER_CACHE
     _WORKER_GCS = gcs
-    _WORKER_CACHE = {}
+    _WORKER_CACHE = ProgramCache()
 
 
 def _worker_run(task: Task) -> tuple:

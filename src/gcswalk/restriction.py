@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import time
 import weakref
+from collections import OrderedDict
 from collections.abc import Sequence
 
 import numpy as np
@@ -29,7 +30,14 @@ from .graph import Edge, GraphOfConvexSets
 from .results import SearchStats, Timings, WalkResult
 from .sets import ConvexSet
 
-__all__ = ["WalkProgram", "check_point", "compile_walk", "solve_restriction"]
+__all__ = [
+    "ProgramCache",
+    "WalkProgram",
+    "check_point",
+    "compile_walk",
+    "program_cache",
+    "solve_restriction",
+]
 
 
 def check_point(gcs: GraphOfConvexSets, vertex: str, x, what: str, tol: float = 1e-6) -> np.ndarray:
@@ -267,7 +275,39 @@ def _data_positions(A, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
 
 
 # -------------------------------------------------------------------------------- program cache
+class ProgramCache(OrderedDict):
+    """A dict of compiled programs that forgets the least recently used beyond ``maxsize``.
+
+    Each compiled program keeps its Clarabel solver, so an unbounded cache grows with every
+    distinct vertex sequence a long benchmark meets; the default of 4096 programs bounds it.
+    """
+
+    def __init__(self, maxsize: int = 4096) -> None:
+        super().__init__()
+        self.maxsize = maxsize
+
+    def get(self, key, default=None):
+        if key in self:
+            self.move_to_end(key)
+            return self[key]
+        return default
+
+    def __setitem__(self, key, value) -> None:
+        super().__setitem__(key, value)
+        self.move_to_end(key)
+        while len(self) > self.maxsize:
+            self.popitem(last=False)
+
+
 _CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def program_cache(gcs: GraphOfConvexSets) -> ProgramCache:
+    """The default (per-graph, bounded) program cache of ``gcs``."""
+    cache = _CACHE.get(gcs)
+    if cache is None:
+        cache = _CACHE[gcs] = ProgramCache()
+    return cache
 
 
 def compile_walk(
@@ -300,7 +340,7 @@ def compile_walk(
     """
     walk = tuple(walk)
     if cache is None:
-        cache = _CACHE.setdefault(gcs, {})
+        cache = program_cache(gcs)
     if edges is None:
         key = (walk, None, target_point, terminal_rows, free_source)
         prog = cache.get(key)

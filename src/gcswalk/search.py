@@ -21,7 +21,6 @@ import heapq
 import math
 import os
 import time
-import weakref
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -31,7 +30,7 @@ from ._conic import CANDIDATE_SETTINGS, FINAL_SETTINGS, SolverSettings, Status
 from ._executor import Executor, make_executor
 from .errors import GCSModelError, InfeasibleQueryError
 from .graph import GraphOfConvexSets
-from .restriction import check_point, factor_psd
+from .restriction import check_point, factor_psd, program_cache
 from .results import SearchStats, Timings, WalkResult
 
 __all__ = ["SearchOptions", "WalkPlanner", "shortest_walk"]
@@ -230,7 +229,7 @@ class WalkPlanner:
                 f"cost_to_go was synthesized for target {cost_to_go.target!r}, not {target!r}"
             )
         self._reach = gcs.reachable_to(target)
-        self._cache = _shared_cache(gcs)
+        self._cache = program_cache(gcs)
         self._executor: Executor = make_executor(gcs, self.options.parallel,
                                                  self.options.n_workers, self._cache)
         self._factor_cache: dict = {}
@@ -559,13 +558,6 @@ class WalkPlanner:
 def _synthesis_time(ctg) -> float | None:
     b, s = getattr(ctg, "build_time", None), getattr(ctg, "solve_time", None)
     return None if b is None or s is None else float(b) + float(s)
-
-
-_CACHES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
-
-def _shared_cache(gcs: GraphOfConvexSets) -> dict:
-    return _CACHES.setdefault(gcs, {})
 
 
 def shortest_walk(
