@@ -11,6 +11,7 @@ Run: ``python benchmarks/bench_restriction.py [--repeats N]``.
 from __future__ import annotations
 
 import argparse
+import itertools
 import time
 
 import numpy as np
@@ -26,7 +27,7 @@ def chain(steps: int) -> tuple[GraphOfConvexSets, list[str]]:
     for i, n in enumerate(names):
         g.add_vertex(n, Box([i - 0.6, -1.0 - 0.1 * (i % 3)], [i + 0.6, 1.0 + 0.1 * (i % 2)]))
     cost = edge_squared_distance(2, constant=1.0)
-    for a, b in zip(names[:-1], names[1:]):
+    for a, b in itertools.pairwise(names):
         g.add_edge(a, b, cost=cost)
     return g, names
 
