@@ -143,7 +143,7 @@ def hit_and_run(
     seed: int = 0,
     burn_in: int = 200,
     thin: int = 20,
-    chains: int = 1000,
+    chains: int = 100,
 ) -> np.ndarray:
     """Approximately uniform samples of ``{y : A y <= b, ||E_k y + f_k|| <= 1}`` by hit-and-run.
 
@@ -178,18 +178,19 @@ def hit_and_run(
     out = np.empty((chains, per_chain, k))
     total = burn_in + per_chain * thin
     kept = 0
+    At = np.ascontiguousarray(A.T)
+    slack = np.tile(np.maximum(b - A @ start, 0.0), (chains, 1)) if A.shape[0] else None
     for step in range(1, total + 1):
         d = rng.normal(size=(chains, k))
         d /= np.linalg.norm(d, axis=1, keepdims=True)
         t_lo = np.full(chains, -np.inf)
         t_hi = np.full(chains, np.inf)
-        if A.shape[0]:
-            rate = d @ A.T  # (chains, rows)
-            slack = b[None, :] - X @ A.T
+        if slack is not None:
+            rate = d @ At  # (chains, rows)
             with np.errstate(divide="ignore", invalid="ignore"):
                 ratio = slack / rate
-            t_hi = np.minimum(t_hi, np.where(rate > 1e-14, ratio, np.inf).min(axis=1))
-            t_lo = np.maximum(t_lo, np.where(rate < -1e-14, ratio, -np.inf).max(axis=1))
+            t_hi = np.where(rate > 1e-14, ratio, np.inf).min(axis=1)
+            t_lo = np.where(rate < -1e-14, ratio, -np.inf).max(axis=1)
         for E, f in ellipsoids:
             p = X @ E.T + f
             q = d @ E.T
@@ -204,8 +205,13 @@ def hit_and_run(
         if not (np.all(np.isfinite(t_lo)) and np.all(np.isfinite(t_hi))):
             raise GCSModelError("cannot sample an unbounded set")
         move = t_hi > t_lo
-        t = t_lo + (t_hi - t_lo) * rng.random(chains)
-        X = X + np.where(move, t, 0.0)[:, None] * d
+        t = np.where(move, t_lo + (t_hi - t_lo) * rng.random(chains), 0.0)
+        X = X + t[:, None] * d
+        if slack is not None:
+            slack -= t[:, None] * rate
+            np.maximum(slack, 0.0, out=slack)
+            if step % 50 == 0:  # refresh against rounding drift
+                slack = np.maximum(b[None, :] - X @ At, 0.0)
         if step > burn_in and (step - burn_in) % thin == 0:
             out[:, kept] = X
             kept += 1

@@ -54,40 +54,59 @@ def _clean_rows(S: ConvexSet) -> tuple:
     return hit
 
 
-class RowCache:
-    """Per-synthesis cache of set rows with duplicates and redundant rows removed."""
+def _raw_rows(S: ConvexSet) -> tuple:
+    A, b = S.linear_rows()
+    C, d = S.equality_rows()
+    return (A, b, C, d, tuple(S.ellipsoid_rows()))
 
-    def __init__(self, remove_redundant: bool = True) -> None:
-        self.remove_redundant = remove_redundant
-        self._rows: dict[int, tuple] = {}
-        self._pair: dict[tuple[int, int], tuple] = {}
+
+def _box_implied(A: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Rows ``a x <= b`` that hold on the whole box ``[lo, hi]`` (a sufficient redundancy test)."""
+    worst = np.maximum(A * lo, A * hi).sum(axis=1)
+    return worst <= b - 1e-9 * (1.0 + np.abs(b))
+
+
+class RowCache:
+    """Per-synthesis cache of set rows, optionally with redundant linear rows removed.
+
+    Redundant rows only cost multipliers; they matter when pairwise products are formed
+    (``L (L - 1) / 2`` of them), so callers ask for cleaned rows (``clean=True``, one LP per
+    row, cached by set content) only for certificates with products.
+    """
+
+    def __init__(self) -> None:
+        self._rows: dict[tuple[int, bool], tuple] = {}
+        self._pair: dict[tuple[int, int, bool], tuple] = {}
         self._keep: list = []
 
-    def rows(self, S: ConvexSet) -> tuple:
-        """``(A, b, C, d, ellipsoids)`` of ``S`` (cleaned)."""
-        key = id(S)
+    def rows(self, S: ConvexSet, clean: bool = True) -> tuple:
+        """``(A, b, C, d, ellipsoids)`` of ``S``."""
+        key = (id(S), clean)
         hit = self._rows.get(key)
         if hit is None:
-            if self.remove_redundant:
-                hit = _clean_rows(S)
-            else:
-                A, b = S.linear_rows()
-                C, d = S.equality_rows()
-                hit = (A, b, C, d, tuple(S.ellipsoid_rows()))
+            hit = _clean_rows(S) if clean else _raw_rows(S)
             self._rows[key] = hit
             self._keep.append(S)
         return hit
 
-    def intersection_rows(self, S1: ConvexSet, S2: ConvexSet) -> tuple:
-        """Rows of ``S1 ∩ S2`` with redundant linear rows removed (intersection flag)."""
-        key = (id(S1), id(S2))
+    def intersection_rows(self, S1: ConvexSet, S2: ConvexSet, clean: bool = True) -> tuple:
+        """Rows of ``S1 ∩ S2`` (intersection flag); with ``clean``, rows of one set implied by
+        the other's bounding box are dropped, then the rest are tested by LPs."""
+        key = (id(S1), id(S2), clean)
         hit = self._pair.get(key)
         if hit is None:
-            A1, b1, C1, d1, e1 = self.rows(S1)
-            A2, b2, C2, d2, e2 = self.rows(S2)
+            A1, b1, C1, d1, e1 = self.rows(S1, clean)
+            A2, b2, C2, d2, e2 = self.rows(S2, clean)
+            if clean and A1.shape[0] and A2.shape[0]:
+                lo1, hi1 = S1.bounding_box()
+                lo2, hi2 = S2.bounding_box()
+                lo, hi = np.maximum(lo1, lo2), np.minimum(hi1, hi2)
+                if np.all(lo <= hi):
+                    k1, k2 = ~_box_implied(A1, b1, lo, hi), ~_box_implied(A2, b2, lo, hi)
+                    A1, b1, A2, b2 = A1[k1], b1[k1], A2[k2], b2[k2]
             A, b = np.vstack([A1, A2]), np.concatenate([b1, b2])
             C, d = np.vstack([C1, C2]), np.concatenate([d1, d2])
-            if self.remove_redundant and A.shape[0]:
+            if clean and A.shape[0]:
                 try:
                     P = HPolytope(A, b, C, d).remove_redundant_rows()
                     A, b = P.A, P.b
@@ -95,6 +114,7 @@ class RowCache:
                     pass
             hit = (A, b, C, d, e1 + e2)
             self._pair[key] = hit
+            self._keep.append((S1, S2))
         return hit
 
 
@@ -311,8 +331,11 @@ def edge_lift(
     reg: Regime,
     rows: RowCache,
     centers: dict[str, np.ndarray] | None = None,
+    clean: bool = True,
 ) -> Lift:
     """The lift of the relaxed Bellman certificate of edge ``e`` (method.md sections 3.1-3.3).
+
+    ``clean`` removes redundant linear rows first (wanted when products are formed).
 
     ``maps["cost"]`` is the cost part of the residual alone (edge or surrogate cost plus head
     vertex cost) and, when ``centers`` are given, ``maps["reg"]`` the regularizer
@@ -357,9 +380,9 @@ def edge_lift(
     Ec = np.vstack([one, Xu, Ue, Xv])
     # rows: left block (tail set, edge variable, edge rows), right block (head, target)
     if not tail_pt:
-        R.add_rows(rows.rows(U), Xu, 0)
+        R.add_rows(rows.rows(U, clean), Xu, 0)
     if e.edge_var_set is not None:
-        R.add_rows(rows.rows(e.edge_var_set), Ue, 0)
+        R.add_rows(rows.rows(e.edge_var_set, clean), Ue, 0)
     G, h = e.inequality_rows()
     if G.shape[0]:
         R.add_linear(G, h, Ec[1:], 0)
@@ -367,12 +390,12 @@ def edge_lift(
     if Hm.shape[0]:
         R.add_equalities(Hm, km, Ec[1:])
     if not head_pt:
-        vrows = rows.intersection_rows(V, U) if e.intersect else rows.rows(V)
+        vrows = rows.intersection_rows(V, U, clean) if e.intersect else rows.rows(V, clean)
         R.add_rows(vrows, Xv, 1)
     elif e.intersect:
-        R.add_rows(rows.rows(U), Xv, 1)
+        R.add_rows(rows.rows(U, clean), Xv, 1)
     if fresh_t:
-        R.add_rows(rows.rows(reg.target_set), Xt, 1)
+        R.add_rows(rows.rows(reg.target_set, clean), Xt, 1)
     # residual constants: edge cost (or surrogate), head vertex cost, terminal potential
     terms = e.surrogate_cost if e.surrogate_cost is not None else e.cost
     Cz = quad_matrix(terms, e.z_dim)
@@ -395,7 +418,8 @@ def edge_lift(
     return lift
 
 
-def vertex_lift(gcs: GraphOfConvexSets, name: str, reg: Regime, rows: RowCache) -> Lift:
+def vertex_lift(gcs: GraphOfConvexSets, name: str, reg: Regime, rows: RowCache,
+                clean: bool = True) -> Lift:
     """The lift of the on-set nonnegativity certificate ``J_v >= 0`` on ``X_v (x X_t)``."""
     V = gcs.vertex(name).set
     n = V.dim
@@ -406,11 +430,11 @@ def vertex_lift(gcs: GraphOfConvexSets, name: str, reg: Regime, rows: RowCache) 
     one = R.one()
     Xv = R.const(point_of(V)) if pt else R.ident(0, n)
     if not pt:
-        R.add_rows(rows.rows(V), Xv, 0)
+        R.add_rows(rows.rows(V, clean), Xv, 0)
     parts = [one, Xv]
     if goal:
         Xt = R.ident(0 if pt else n, reg.n_t)
-        R.add_rows(rows.rows(reg.target_set), Xt, 1)
+        R.add_rows(rows.rows(reg.target_set, clean), Xt, 1)
         parts.append(Xt)
     return R.finish({"v": np.vstack(parts)}, np.zeros((R.D, R.D)))
 

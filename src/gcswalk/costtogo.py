@@ -65,6 +65,7 @@ log = logging.getLogger(__name__)
 
 _FORMAT_VERSION = 1
 _MULTIPLIER_WARNING = 2_000_000
+_FAER_FRONT = 600
 
 
 # ================================================================================= options
@@ -91,7 +92,9 @@ class SynthesisOptions:
         origin-dependent basis of the authors' code and exists only for regression tests.
     products : {"all", "left_right", "none"}
         Pairwise products of linear rows in every edge certificate (per-edge override:
-        ``Edge.products``).
+        ``Edge.products``).  ``"left_right"`` pairs a row of the left block (tail set, edge
+        variable set, edge inequalities) with a row of the right block (head set or the
+        intersection ``X_u ∩ X_v``, target set of ``x_t``).
     moments : {"uniform_exact", "sampling"}
         How the uniform push-up moments of polytopes are computed.
     num_samples : int
@@ -116,10 +119,12 @@ class SynthesisOptions:
     nonnegative_on_set : bool
         For ``potential_type="convex"``: also certify ``J_v >= 0`` on ``X_v`` (``x X_t``).
         Degree-1 potentials always get this certificate.
-    linear_solver : {"qdldl", "faer", "auto"}
-        Clarabel's sparse LDL backend.  ``"qdldl"`` (default, single-threaded) was about twice
-        as fast as the multithreaded ``"faer"`` on the shared 2-core machine the benchmarks ran
-        on; ``"auto"`` keeps Clarabel's own default.
+    linear_solver : {"auto", "qdldl", "faer"}
+        Clarabel's sparse LDL backend.  ``"auto"`` (default) picks the supernodal ``"faer"``
+        when the largest elimination front (certificate entries plus the potential variables
+        coupled to them) exceeds 600, else the simple ``"qdldl"``: measured on a shared 2-core
+        machine, qdldl was about 2x faster on fronts of about 300 (skill chaining, footsteps)
+        and faer about 5x faster on fronts of about 940 (the 7-DoF arm).
     """
 
     mode: str = "swp"
@@ -136,7 +141,7 @@ class SynthesisOptions:
     regularization: float = 0.0
     solver: str = "clarabel"
     nonnegative_on_set: bool = True
-    linear_solver: str = "qdldl"
+    linear_solver: str = "auto"
 
     def __post_init__(self) -> None:
         def choice(name: str, allowed: tuple) -> None:
@@ -150,7 +155,7 @@ class SynthesisOptions:
         choice("products", ("all", "left_right", "none"))
         choice("moments", ("uniform_exact", "sampling"))
         choice("solver", ("clarabel", "scs"))
-        choice("linear_solver", ("qdldl", "faer", "auto"))
+        choice("linear_solver", ("auto", "qdldl", "faer"))
         if self.potential_degree not in (0, 1, 2) or isinstance(self.potential_degree, bool):
             raise GCSModelError(
                 "SynthesisOptions.potential_degree must be 0, 1 or 2, got "
@@ -392,11 +397,22 @@ class CostToGo:
     def evaluate(self, vertex: str, x, x_target=None) -> float:
         """``J_vertex(x)`` (regimes B, C) or ``J_vertex(x, x_target)`` (regime A).
 
-        For the target vertex this is the terminal potential; for a pruned vertex ``inf`` (it
-        cannot reach the target, so every finite value is a valid but useless bound).
+        For the target vertex this is the terminal potential (in regime A, ``x_target``
+        defaults to ``x`` there, since a walk arrives at its target point); for a pruned vertex
+        ``inf`` (it cannot reach the target, so no finite bound is needed).
+
+        Raises
+        ------
+        InfeasibleQueryError
+            Wrong point size, a missing ``x_target`` in regime A, or in regime B a target point
+            other than the one the potentials were synthesized for.
+        GCSModelError
+            Unknown vertex.
         """
         if vertex in self.pruned:
             return math.inf
+        if vertex == self.target and self.regime == "A" and x_target is None:
+            x_target = x
         xt = self._target_arg(x_target)
         P = self.terminal if vertex == self.target else self.potentials.get(vertex)
         if P is None:
@@ -766,7 +782,8 @@ def synthesize_cost_to_go(
     eps = float(opts.regularization)
     centers = {v.name: v.set.chebyshev_center()[0] for v in gcs.vertices} if eps > 0 else None
     for e in gcs.edges:
-        lift = _sdp.edge_lift(gcs, e, regime, rows, centers)
+        clean = (e.products or opts.products) != "none"
+        lift = _sdp.edge_lift(gcs, e, regime, rows, centers, clean)
         if _sdp.lift_is_empty(lift):
             dropped.append(e.key)
             continue
@@ -831,8 +848,12 @@ def synthesize_cost_to_go(
                   if e.key in lifts and e.tail not in pruned and e.head not in pruned]
     spp_vertex, spp_pair = _spp_penalties(asm, used_edges, kept, target) if (
         opts.mode == "spp") else ({}, {})
+    max_front = 0
     for e in used_edges:
         lift = lifts[e.key]
+        nsv = lift.dim * (lift.dim + 1) // 2
+        max_front = max(max_front, nsv + pot[e.tail][1].size + (
+            pot[e.head][1].size if e.head in pot and e.head != e.tail else 0))
         terms = []
         Lu, cu, piu, pju, _ = pot[e.tail]
         terms.append((-1.0, Lu @ lift.maps["u"], cu, piu, pju))
@@ -851,7 +872,7 @@ def synthesize_cost_to_go(
             psd_dims.append(lift.dim - (1 if homogeneous else 0))
     if deg == 1 or (deg == 2 and opts.potential_type == "convex" and opts.nonnegative_on_set):
         for v in kept:
-            lift = _sdp.vertex_lift(gcs, v, regime, rows)
+            lift = _sdp.vertex_lift(gcs, v, regime, rows, opts.products != "none")
             L, cols, pi, pj, _ = pot[v]
             terms = [(1.0, L @ lift.maps["v"], cols, pi, pj)]
             nmult += _sdp.certificate_block(asm, lift, terms, opts.products)
@@ -881,17 +902,22 @@ def synthesize_cost_to_go(
     build_time = time.perf_counter() - t0
     _progress(opts, t0, f"built SDP: {sizes.num_vertices} potentials, {sizes.num_edges} edge "
               f"certificates, {sizes.num_psd_blocks} PSD blocks (max {sizes.max_psd_dim}), "
-              f"{nmult} multipliers, {asm.n} variables, {A.shape[0]} rows")
+              f"{nmult} multipliers, {asm.n} variables, {A.shape[0]} rows, largest front "
+              f"{max_front}")
     # ---- solve (retry once with loosened gaps)
-    status, x, solve_time, obj = _solve(P, q, A, b, cones, opts.settings, opts.linear_solver)
+    linear_solver = opts.linear_solver
+    if linear_solver == "auto":
+        linear_solver = "faer" if max_front > _FAER_FRONT else "qdldl"
+    status, x, solve_time, obj = _solve(P, q, A, b, cones, opts.settings, linear_solver)
     attempts = [status]
     if status not in Status.OK:
         _progress(opts, t0, f"solver status {status}; retrying with loosened gap tolerances")
         status, x, st2, obj = _solve(P, q, A, b, cones, opts.settings.loosened(),
-                                     opts.linear_solver)
+                                     linear_solver)
         solve_time += st2
         attempts.append(status)
-    _progress(opts, t0, f"solved: status {status}, solver time {solve_time:.2f} s")
+    _progress(opts, t0, f"solved: status {status}, solver time {solve_time:.2f} s "
+              f"(Clarabel, {linear_solver})")
     if status not in Status.OK:
         hint = {
             Status.INFEASIBLE: "no certificate of the chosen form exists (e.g. basis="
@@ -993,8 +1019,7 @@ def _regularize(gcs: GraphOfConvexSets, lifts: dict, eps: float, centers: dict) 
 def _solve(P, q, A, b, cones, settings: SolverSettings, linear_solver: str = "qdldl"):
     t = time.perf_counter()
     s = settings.to_clarabel()
-    if linear_solver != "auto":
-        s.direct_solve_method = linear_solver
+    s.direct_solve_method = linear_solver
     solver = clarabel.DefaultSolver(P, q, A, b, cones, s)
     sol = solver.solve()
     wall = time.perf_counter() - t
