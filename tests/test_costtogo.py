@@ -250,6 +250,18 @@ def test_regime_a_dirac_target_push_up():
     assert ctg.evaluate("s", [0, 0], xt) <= best + 1e-6
 
 
+def test_regime_a_joint_moments_match_dirac_entries():
+    g = corridor(Box([6, -1], [8, 1]))
+    xs, xt = np.array([0.0, 0.0]), np.array([7.0, 0.5])
+    z = np.concatenate([xs, xt])
+    joint = synthesize_cost_to_go(g, "t", push_up=PushUp.moments("s", z, np.outer(z, z)))
+    dirac = synthesize_cost_to_go(g, "t", push_up=PushUp.dirac("s", xs, x_target=xt))
+    assert joint.objective == pytest.approx(dirac.objective, abs=1e-6)
+    assert joint.evaluate("s", xs, xt) == pytest.approx(dirac.evaluate("s", xs, xt), abs=1e-5)
+    # the terminal potential needs no x_target: the walk arrives at it
+    assert joint.evaluate("t", xt) == 0.0
+
+
 def test_regime_c_requires_terminal_and_bounds_set_arrival():
     g = corridor(Box([6, -1], [8, 1]))
     opts = SynthesisOptions(goal_conditioned=False)

@@ -613,7 +613,7 @@ def _check_terminal(T, regime: str, n_t: int) -> np.ndarray:
     return 0.5 * (T + T.T)
 
 
-def _resolve_push_up(push_up, gcs: GraphOfConvexSets, target: str) -> list[PushUp] | None:
+def _resolve_push_up(push_up) -> list[PushUp] | None:
     if isinstance(push_up, str):
         if push_up == "all_vertices":
             return None
@@ -767,7 +767,7 @@ def synthesize_cost_to_go(
     else:
         T_lift = T
     regime = _sdp.Regime(rname, target, Xt, n_t if rname == "A" else 0, T_lift)
-    entries = _resolve_push_up(push_up, gcs, target)
+    entries = _resolve_push_up(push_up)
     for p in entries or ():
         gcs.vertex(p.vertex)
         if p.vertex == target:
