@@ -720,7 +720,10 @@ def build_motion_graph(
         vbox.append(Box(-a, a))
     if goal_in_state:
         RT = regions[target_region]
-        vbox.append(Box(*RT.bounding_box()))
+        lo, hi = RT.bounding_box()
+        # rounded outward to 1e-9 so the graph (and its fingerprint) does not depend on the
+        # last bits of the bounding-box LPs
+        vbox.append(Box(np.floor(lo * 1e9) / 1e9, np.ceil(hi * 1e9) / 1e9))
     for k in names:
         gcs.add_vertex(k, CartesianProduct(regions[k], *vbox))
     if target_region is not None:

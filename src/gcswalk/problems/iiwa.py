@@ -52,6 +52,7 @@ __all__ = [
     "JERK_LIMITS",
     "POSITION_LIMITS",
     "REGION_NAMES",
+    "SDP_TOLERANCES",
     "SHELVES",
     "TARGET",
     "TARGET_REGION",
@@ -149,6 +150,7 @@ def build_iiwa_graph(
     target_point=None,
     *,
     goal_in_state: bool = True,
+    region_names: tuple[str, ...] | None = None,
     spec: MotionPlanningSpec | None = None,
     **spec_overrides: Any,
 ) -> MotionGraph:
@@ -166,6 +168,8 @@ def build_iiwa_graph(
         Goal-conditioned graphs: carry ``q_t`` in every knot (default, see the module notes);
         ``False`` makes the target vertex set the region itself (literal regime A).  Ignored
         for a fixed target or without a target region.
+    region_names : tuple of str, optional
+        Keep only these regions (a sub-problem, e.g. for fast tests); default all 16.
     spec : MotionPlanningSpec, optional
         Default :func:`iiwa_spec` with ``spec_overrides``.
 
@@ -178,9 +182,21 @@ def build_iiwa_graph(
     elif spec_overrides:
         spec = spec.replace(**spec_overrides)
     goal = bool(goal_in_state) and target_region is not None and target_point is None
+    regions = iiwa_regions()
+    pairs = iiwa_overlap_pairs()
+    if region_names is not None:
+        unknown = set(region_names) - set(regions)
+        if unknown:
+            raise GCSModelError(f"unknown iiwa regions {sorted(unknown)}")
+        old = list(regions)
+        regions = {k: regions[k] for k in old if k in region_names}
+        new = {k: i for i, k in enumerate(regions)}
+        pairs = tuple((new[old[i]], new[old[j]], r) for i, j, r in pairs
+                      if old[i] in new and old[j] in new)
     return build_motion_graph(
-        iiwa_regions(), spec, target_region=target_region, target_point=target_point,
-        target_name=TARGET, pairs=iiwa_overlap_pairs(), goal_in_state=goal, name="iiwa",
+        regions, spec, target_region=target_region, target_point=target_point,
+        target_name=TARGET, pairs=pairs, goal_in_state=goal,
+        name="iiwa" if region_names is None else "iiwa-sub",
     )
 
 
@@ -285,20 +301,33 @@ def make_iiwa_queries(seed: int = 0, n_per_shelf: int = 33) -> list[IiwaQuery]:
 
 
 # ------------------------------------------------------------------------------------ synthesis
+def _sdp_tolerances():
+    from .._conic import SolverSettings
+
+    return SolverSettings(tol_gap_abs=1e-4, tol_gap_rel=1e-3, tol_feas=1e-4,
+                          tol_infeas_abs=1e-8, tol_infeas_rel=1e-8, max_iter=500)
+
+
+#: Clarabel tolerances of the iiwa SDP: relative gap 1e-3 (the authors' Mosek setting,
+#: method.md §9) and feasibility 1e-4.  At the default 1e-8 Clarabel stalls near a 1e-4 gap on
+#: this SDP (it has no strictly feasible point: potentials are forced to agree in some
+#: directions) and reports a numerical error; the bound is uncertified anyway (surrogate).
+SDP_TOLERANCES = _sdp_tolerances()
+
 def synthesis_options(motion: MotionGraph | None = None, **overrides: Any):
     """The synthesis settings of §3.6 as a ``SynthesisOptions``.
 
     Goal-conditioned potentials (regime A; with the goal in the state this is regime C over
     the augmented knot), no S-procedure products, PSD quadratic potentials, polytope moments by
     hit-and-run sampling (20,000 samples, seed 0), Clarabel's supernodal ``faer`` LDL (about
-    25 times faster per iteration than ``qdldl`` on this SDP).
+    25 times faster per iteration than ``qdldl`` on this SDP) and :data:`SDP_TOLERANCES`.
     """
     from ..costtogo import SynthesisOptions
 
     mg = iiwa_graph() if motion is None else motion
     kw: dict[str, Any] = {"goal_conditioned": not mg.goal_in_state, "products": "none",
                           "potential_type": "psd", "moments": "sampling",
-                          "linear_solver": "faer"}
+                          "linear_solver": "faer", "settings": SDP_TOLERANCES}
     kw.update(overrides)
     return SynthesisOptions(**kw)
 
