@@ -305,13 +305,15 @@ def _machine() -> dict[str, str]:
                 break
     except OSError:
         pass
+    from importlib import metadata
+
     versions = {}
-    for mod in ("numpy", "scipy", "clarabel", "pydrake", "toppra"):
+    for dist, key in (("numpy", "numpy"), ("scipy", "scipy"), ("clarabel", "clarabel"),
+                      ("drake", "pydrake"), ("toppra", "toppra")):
         try:
-            m = __import__(mod)
-            versions[mod] = getattr(m, "__version__", "?")
-        except Exception:
-            versions[mod] = "not installed"
+            versions[key] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            versions[key] = "not installed"
     from .. import __version__
 
     return {"cpu": cpu, "cores": str(os.cpu_count()), "python": platform.python_version(),
@@ -534,7 +536,7 @@ def _plot(rows: list[dict], path: Path) -> None:
     for ax, key, title in ((axes[0], "wall_all", "solve time per query, wall-clock (s)"),
                            (axes[1], "cost_all", "solution cost")):
         data = [r[key] if r[key] else [np.nan] for r in rows]
-        ax.boxplot(data, vert=False, tick_labels=labels, showfliers=True)
+        ax.boxplot(data, orientation="horizontal", tick_labels=labels, showfliers=True)
         ax.set_title(title)
         ax.grid(alpha=0.3, axis="x")
         if key == "wall_all":
