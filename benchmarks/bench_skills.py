@@ -56,6 +56,8 @@ def summarize(trials: Sequence[dict[str, Any]]) -> dict[str, Any]:
     for key in ("solver_s", "simulated_parallel_s", "expansions", "num_solves"):
         if any(key in t for t in trials):
             out[key] = _stat([t.get(key) for t in trials])
+    if any("fallback_used" in t for t in trials):
+        out["fallback_used"] = sum(bool(t.get("fallback_used")) for t in trials)
     return out
 
 
@@ -66,7 +68,7 @@ def _fmt(s: dict[str, float | None], digits: int = 2) -> str:
 
 
 def run_queries(instances, ctg, options, label: str, *, shared_graph: bool = False,
-                verbose: bool = False) -> list[dict]:
+                fallback=None, verbose: bool = False) -> list[dict]:
     """Run :func:`gcswalk.problems.skill_chaining.run_trial` on every instance.
 
     Without ``shared_graph`` every query gets a freshly built (identical) graph, so the search's
@@ -77,11 +79,12 @@ def run_queries(instances, ctg, options, label: str, *, shared_graph: bool = Fal
     out = []
     for k, inst in enumerate(instances):
         g = sc.skill_chaining_graph() if shared_graph else sc.build_skill_chaining_graph()
-        rec = sc.run_trial(inst, ctg, options, gcs=g)
+        rec = sc.run_trial(inst, ctg, options, gcs=g, fallback=fallback)
         del g
         out.append(rec)
         if verbose:
-            print(f"  [{label} {k + 1}/{len(instances)}] {rec['status']:>16} "
+            fb = " (fallback)" if rec.get("fallback_used") else ""
+            print(f"  [{label} {k + 1}/{len(instances)}] {rec['status']:>16}{fb} "
                   f"cost={rec['cost']} wall={rec['wall_s']:.2f}s exp={rec['expansions']}",
                   file=sys.stderr, flush=True)
     return out
@@ -114,6 +117,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--backtracking-limit", type=int, default=2)
     ap.add_argument("--sweep", action="store_true",
                     help="also run backtracking limits 4 and 6 (problems.md section 4.6)")
+    ap.add_argument("--fallback", choices=("none", "greedy"), default="none",
+                    help="search again with the greedy driver when the A*-like search fails "
+                         "(not the authors' setup; reported per trial)")
     ap.add_argument("--time-limit", type=float, default=300.0, help="per query (s)")
     ap.add_argument("--ablation-trials", type=int, default=None,
                     help="zero-heuristic queries (default: --trials; 0 to skip)")
@@ -148,11 +154,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     }
     common = {"cycle_elimination": args.cycle_elimination == "on", "time_limit": args.time_limit}
     limits = [args.backtracking_limit] + ([4, 6] if args.sweep else [])
+    fb = sc.fallback_options(**common) if args.fallback == "greedy" else None
     for bl in dict.fromkeys(limits):
         opts = sc.search_options(backtracking_limit=bl, **common)
         recs = run_queries(instances, ctg, opts, f"swp bl={bl}", shared_graph=args.shared_graph,
-                           verbose=args.verbose)
-        report["runs"][f"swp_bl{bl}"] = {"summary": summarize(recs), "trials": recs}
+                           fallback=fb, verbose=args.verbose)
+        name = f"swp_bl{bl}" + ("+greedy" if fb is not None else "")
+        report["runs"][name] = {"summary": summarize(recs), "trials": recs}
     n_abl = args.trials if args.ablation_trials is None else args.ablation_trials
     if n_abl:
         opts = sc.search_options(zero_heuristic=True, max_expansions=args.ablation_budget,
@@ -171,18 +179,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     s = report["synthesis"]
     print(f"V-B skill chaining: {report['graph']['vertices']} vertices, "
           f"{report['graph']['edges']} edges; {args.trials} random queries (seed {args.seed})")
-    print(f"synthesis: wall {s['wall_s']:.2f} s (build {s['build_s']}, solve {s['solve_s']}); "
+    loaded = s["build_s"] is not None and s["wall_s"] < 0.5 * (s["build_s"] + s["solve_s"])
+    how = " (loaded from cache)" if loaded else f", wall {s['wall_s']:.2f} s"
+    print(f"synthesis: build {s['build_s']:.2f} s + solve {s['solve_s']:.2f} s{how}; "
           f"certified={s['certified']}  [paper 20.1 s]")
-    print(f"{'run':<16} {'success':>8} {'wall s med (p90)':>18} {'sim16 s':>14} "
+    print(f"{'run':<18} {'success':>8} {'wall s med (p90)':>18} {'sim16 s':>14} "
           f"{'cost':>14} {'expansions':>14} {'solves':>14}")
     for name, run in report["runs"].items():
         sm = run["summary"]
         if sm is None:
-            print(f"{name:<16} {run.get('note', '')}")
+            print(f"{name:<18} {run.get('note', '')}")
             continue
-        print(f"{name:<16} {sm['successes']:>4}/{sm['trials']:<3} {_fmt(sm['wall_s']):>18} "
+        print(f"{name:<18} {sm['successes']:>4}/{sm['trials']:<3} {_fmt(sm['wall_s']):>18} "
               f"{_fmt(sm.get('simulated_parallel_s'), 3):>14} {_fmt(sm['cost']):>14} "
-              f"{_fmt(sm.get('expansions'), 0):>14} {_fmt(sm.get('num_solves'), 0):>14}")
+              f"{_fmt(sm.get('expansions'), 0):>14} {_fmt(sm.get('num_solves'), 0):>14}"
+              + (f"  fallback {sm['fallback_used']}" if sm.get("fallback_used") else ""))
     print("paper SWP: solve 0.36 (2.67) s [simulated 16-core], cost 17.2 (23.5), success 100%; "
           "SPP timed out (0%)")
     if args.json:

@@ -64,6 +64,7 @@ __all__ = [
     "build_skill_chaining_graph",
     "check_final_arrangement",
     "default_cache_path",
+    "fallback_options",
     "final_arrangement",
     "instance_by_name",
     "layered_spp_baseline",
@@ -735,12 +736,24 @@ def _num(x) -> float | None:
     return None if x is None or not math.isfinite(float(x)) else float(x)
 
 
+def fallback_options(**overrides: Any):
+    """Settings of the optional fallback search: :func:`search_options` with the greedy driver.
+
+    The A*-like search of problems.md section 4.6 exhausts its expansion budget on some random
+    instances that need two or three flips; the greedy driver (k = 1, sub-path expansion limit
+    3) found a walk on every such instance we tried, at a higher cost.  Not part of the
+    authors' setup: :func:`run_trial` uses it only when asked and reports it.
+    """
+    return search_options(**{"driver": "greedy", **overrides})
+
+
 def run_trial(
     instance: Instance,
     ctg,
     options,
     *,
     gcs: GraphOfConvexSets | None = None,
+    fallback=None,
     return_result: bool = False,
 ) -> dict[str, Any]:
     """Answer one query with the walk search and check it (the per-trial unit of the benchmarks).
@@ -754,6 +767,9 @@ def run_trial(
         Usually :func:`search_options`.
     gcs : GraphOfConvexSets, optional
         The graph ``ctg`` was synthesized on (default :func:`skill_chaining_graph`).
+    fallback : SearchOptions, optional
+        Searched again with these options (e.g. :func:`fallback_options`) when the first search
+        finds no walk; times, solves and expansions then add up over both searches.
     return_result : bool
         Also return the :class:`WalkResult` under ``"result"`` (not JSON-ready).
 
@@ -762,8 +778,8 @@ def run_trial(
     dict
         ``instance, status, success, cost, lower_bound, lower_bound_certified, wall_s,
         solver_s, simulated_parallel_s, num_solves, expansions, verified, arrangement_ok,
-        walk``; ``success`` means solved, verified and every object in the target without
-        overlap.
+        fallback_used, first_status, walk``; ``success`` means solved, verified and every object
+        in the target without overlap.  ``wall_s`` is measured around the whole call.
     """
     from ..search import shortest_walk
     from ..verify import verify_walk
@@ -772,6 +788,11 @@ def run_trial(
     x0 = instance.initial_state()
     t0 = time.perf_counter()
     res = shortest_walk(g, instance.source_vertex(), x0, TARGET, cost_to_go=ctg, options=options)
+    runs = [res]
+    if fallback is not None and not res.success:
+        res = shortest_walk(g, instance.source_vertex(), x0, TARGET, cost_to_go=ctg,
+                            options=fallback)
+        runs.append(res)
     wall = time.perf_counter() - t0
     verified = arrangement_ok = False
     violations: tuple[str, ...] = ()
@@ -779,7 +800,7 @@ def run_trial(
         rep = verify_walk(g, res, tol=1e-6, x_source=x0)
         verified, violations = bool(rep.ok), tuple(rep.violations)
         arrangement_ok = bool(check_final_arrangement(instance, res)["ok"])
-    t, s = res.timings, res.stats
+    sims = [r.timings.simulated_parallel_s for r in runs]
     out: dict[str, Any] = {
         "instance": instance.name,
         "status": res.status,
@@ -787,13 +808,15 @@ def run_trial(
         "cost": _num(res.cost),
         "lower_bound": _num(res.lower_bound),
         "lower_bound_certified": bool(res.lower_bound_certified),
-        "wall_s": float(t.wall_s) if t.wall_s else wall,
-        "solver_s": float(t.solver_s),
-        "simulated_parallel_s": _num(t.simulated_parallel_s),
-        "num_solves": int(s.num_solves),
-        "expansions": int(s.expansions),
+        "wall_s": wall,
+        "solver_s": float(sum(r.timings.solver_s for r in runs)),
+        "simulated_parallel_s": None if any(x is None for x in sims) else float(sum(sims)),
+        "num_solves": int(sum(r.stats.num_solves for r in runs)),
+        "expansions": int(sum(r.stats.expansions for r in runs)),
         "verified": verified,
         "arrangement_ok": arrangement_ok,
+        "fallback_used": len(runs) > 1,
+        "first_status": runs[0].status,
         "violations": list(violations[:5]),
         "walk": list(res.walk),
     }
@@ -968,6 +991,7 @@ def run_demo(
     displacement_weight: float = 0.5,
     zero_heuristic: bool = False,
     lookahead: int | None = None,
+    fallback: bool = True,
     **search_overrides: Any,
 ) -> dict[str, Any]:
     """Synthesize, search, verify and report one skill-chaining query (``gcswalk demo``).
@@ -990,6 +1014,9 @@ def run_demo(
         Search without the cost-to-go (ablation).
     lookahead : int, optional
         Lookahead ``k`` (default 1, problems.md section 4.6).
+    fallback : bool
+        Search again with :func:`fallback_options` if the A*-like search finds no walk (the
+        output says whether it was used).
     **search_overrides
         Passed to :func:`search_options`.
 
@@ -1015,7 +1042,8 @@ def run_demo(
     if lookahead is not None:
         search_overrides["lookahead"] = lookahead
     opts = search_options(zero_heuristic=zero_heuristic, **search_overrides)
-    trial = run_trial(inst, ctg, opts, gcs=g, return_result=True)
+    fb = fallback_options(zero_heuristic=zero_heuristic, **search_overrides) if fallback else None
+    trial = run_trial(inst, ctg, opts, gcs=g, fallback=fb, return_result=True)
     res: WalkResult = trial.pop("result")
     out: dict[str, Any] = {
         "problem": "skill-chaining",
@@ -1043,6 +1071,8 @@ def run_demo(
         "num_solves": trial["num_solves"],
         "expansions": trial["expansions"],
         "zero_heuristic": zero_heuristic,
+        "fallback_used": trial["fallback_used"],
+        "first_status": trial["first_status"],
     }
     if res.success:
         chk = check_final_arrangement(inst, res)
