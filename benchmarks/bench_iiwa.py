@@ -133,7 +133,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--trials", type=int, default=99, help="queries (default all 99)")
     ap.add_argument("--seed", type=int, default=0, help="seed of the query generator")
     ap.add_argument("--cache", default=None, help="load/save the cost-to-go here (.npz)")
-    ap.add_argument("--lookahead", type=int, default=2)
+    ap.add_argument("--lookahead", type=int, default=iiwa.LOOKAHEAD)
     ap.add_argument("--no-retime", action="store_true", help="skip the 0.125 s re-timing")
     ap.add_argument("--control-points", action="store_true",
                     help="contain the middle Bezier control points too")

@@ -50,8 +50,10 @@ __all__ = [
     "EXPECTED_PAIRS",
     "EXPECTED_RADII",
     "JERK_LIMITS",
+    "LOOKAHEAD",
     "POSITION_LIMITS",
     "REGION_NAMES",
+    "SDP_REGULARIZATION",
     "SDP_TOLERANCES",
     "SHELVES",
     "TARGET",
@@ -111,6 +113,8 @@ SHELVES = ("LS_T", "LS_M", "LS_B")
 TARGET_REGION = "RB"
 #: Name of the target vertex.
 TARGET = "target"
+#: Default lookahead of the iiwa search (see :func:`search_options`).
+LOOKAHEAD = 3
 
 
 @functools.lru_cache(maxsize=1)
@@ -304,15 +308,21 @@ def make_iiwa_queries(seed: int = 0, n_per_shelf: int = 33) -> list[IiwaQuery]:
 def _sdp_tolerances():
     from .._conic import SolverSettings
 
-    return SolverSettings(tol_gap_abs=1e-4, tol_gap_rel=1e-3, tol_feas=1e-4,
+    return SolverSettings(tol_gap_abs=1e-4, tol_gap_rel=1e-3, tol_feas=1e-3,
                           tol_infeas_abs=1e-8, tol_infeas_rel=1e-8, max_iter=500)
 
 
 #: Clarabel tolerances of the iiwa SDP: relative gap 1e-3 (the authors' Mosek setting,
-#: method.md §9) and feasibility 1e-4.  At the default 1e-8 Clarabel stalls near a 1e-4 gap on
-#: this SDP (it has no strictly feasible point: potentials are forced to agree in some
-#: directions) and reports a numerical error; the bound is uncertified anyway (surrogate).
+#: method.md §9) and relative feasibility 1e-3.  With tighter ones Clarabel stalls (relative
+#: gap about 5e-4, residual 3e-4 in our runs) and reports a numerical error: the SDP has no
+#: strictly feasible point (on a self-loop, moving q and the goal copy together at rest costs
+#: nothing, so the potentials' quadratic parts must agree exactly in that direction).  The
+#: bound is uncertified anyway (surrogate).
 SDP_TOLERANCES = _sdp_tolerances()
+
+#: Regularization of the iiwa SDP (``SynthesisOptions.regularization``): restores strict
+#: feasibility; the potentials are then shrunk by a factor close to 1 (reported by costtogo).
+SDP_REGULARIZATION = 1e-4
 
 def synthesis_options(motion: MotionGraph | None = None, **overrides: Any):
     """The synthesis settings of §3.6 as a ``SynthesisOptions``.
@@ -320,14 +330,16 @@ def synthesis_options(motion: MotionGraph | None = None, **overrides: Any):
     Goal-conditioned potentials (regime A; with the goal in the state this is regime C over
     the augmented knot), no S-procedure products, PSD quadratic potentials, polytope moments by
     hit-and-run sampling (20,000 samples, seed 0), Clarabel's supernodal ``faer`` LDL (about
-    25 times faster per iteration than ``qdldl`` on this SDP) and :data:`SDP_TOLERANCES`.
+    25 times faster per iteration than ``qdldl`` on this SDP), :data:`SDP_TOLERANCES` and
+    :data:`SDP_REGULARIZATION`.
     """
     from ..costtogo import SynthesisOptions
 
     mg = iiwa_graph() if motion is None else motion
     kw: dict[str, Any] = {"goal_conditioned": not mg.goal_in_state, "products": "none",
                           "potential_type": "psd", "moments": "sampling",
-                          "linear_solver": "faer", "settings": SDP_TOLERANCES}
+                          "linear_solver": "faer", "settings": SDP_TOLERANCES,
+                          "regularization": SDP_REGULARIZATION}
     kw.update(overrides)
     return SynthesisOptions(**kw)
 
@@ -436,14 +448,22 @@ def _psd_projected(ctg):
 def search_options(motion: MotionGraph | None = None, *, retime: bool = True, **overrides: Any):
     """The search settings of §3.6 as a ``SearchOptions``.
 
-    Greedy driver with backtracking, lookahead ``k = 2``, the precomputed k-step feasibility
-    table, the §3.5 re-timing as post-process hook (``retime=False`` keeps every visit at
-    ``Δt``).  ``overrides`` replace single fields (e.g. ``lookahead=3`` for the second row).
+    Greedy driver with backtracking, lookahead ``k = 3`` (see below), the precomputed k-step
+    feasibility table, the §3.5 re-timing as post-process hook (``retime=False`` keeps every
+    visit at ``Δt``).  ``overrides`` replace single fields (e.g. ``lookahead=2``).
+
+    problems.md §3.6 proposes k = 2 with k = 3 as a second row.  With our potentials k = 2
+    stalls in the target bin: from rest, ``q_t`` is reachable in two visits only within about
+    0.37 rad per joint (velocity limit), and the no-product quadratic ``J_RB`` is too flat to
+    pull the arm closer, so the greedy search circles at rest about 0.5 rad away (4 of 4 probe
+    queries exhausted their budget).  With k = 3 the same queries were solved without a
+    single backtrack.
     """
     from ..search import SearchOptions
 
     mg = iiwa_graph() if motion is None else motion
-    kw: dict[str, Any] = {"driver": "greedy", "lookahead": 2, "precompute_k_step_table": True}
+    kw: dict[str, Any] = {"driver": "greedy", "lookahead": LOOKAHEAD,
+                          "precompute_k_step_table": True}
     if retime:
         kw["postprocess_hook"] = make_retime_hook(mg)
     kw.update(overrides)
