@@ -266,3 +266,20 @@ def test_layered_spp_baseline_on_simple_flip_one():
     assert rec["cost"] == pytest.approx(10.95, abs=1e-5)
     assert rec["relaxation_cost"] <= rec["cost"] + 1e-6
     assert tuple(rec["walk"]) == sc.SIMPLE_FLIP_ONE_WALK
+
+
+@needs_search
+@pytest.mark.slow
+def test_run_trial_fallback_adds_up_both_searches(ctg):
+    inst = sc.SIMPLE_FLIP_ONE
+    tiny = sc.search_options(max_expansions=3)
+    rec = sc.run_trial(inst, ctg, tiny)
+    assert rec["status"] == Status.BUDGET_EXHAUSTED and not rec["success"]
+    assert not rec["fallback_used"]
+    fb = sc.fallback_options(max_expansions=200)
+    assert fb.driver == "greedy" and fb.lookahead == 1 and fb.prefix_reoptimization
+    rec2 = sc.run_trial(inst, ctg, tiny, fallback=fb)
+    assert rec2["fallback_used"] and rec2["first_status"] == Status.BUDGET_EXHAUSTED
+    assert rec2["success"] and rec2["verified"]
+    assert rec2["cost"] >= 10.95 - 1e-6
+    assert rec2["expansions"] > rec["expansions"] and rec2["num_solves"] > rec["num_solves"]
