@@ -158,3 +158,28 @@ def test_control_point_containment_fixed_walk():
             assert np.max(R.A @ (M @ res.trajectory[i][:14]) - R.b) <= 1e-6
     assert rep.path_violation <= 1e-6  # the whole quadratic piece is inside (convex hull)
     assert verify_walk(mg.gcs, res, x_source=xs).ok
+
+
+def test_query_end_to_end_on_a_sub_problem(tmp_path):
+    """Synthesis + search + re-timing + checks on the ARB/RB sub-graph (the full SDP takes
+    minutes; benchmarks/bench_iiwa.py runs it)."""
+    from gcswalk.problems.iiwa import IiwaQuery, build_iiwa_graph, run_trial, synthesize
+
+    mg = build_iiwa_graph(region_names=("ARB", "RB"))
+    assert (len(mg.gcs.vertices), len(mg.gcs.edges)) == (3, 4)
+    cache = tmp_path / "ctg.npz"
+    ctg = synthesize(mg, cache_path=cache)
+    assert not ctg.certified and cache.exists() and cache.with_suffix(".json").exists()
+    again = synthesize(mg, cache_path=cache)  # loaded, not re-solved
+    assert np.allclose(again.potentials["ARB"], ctg.potentials["ARB"])
+    q_t = make_iiwa_queries(0)[0].q_t
+    q_s = iiwa_regions()["ARB"].sample(1, seed=3)[0]
+    rec = run_trial(IiwaQuery(0, "ARB", q_s, q_t), ctg, motion=mg, return_result=True)
+    res = rec.pop("result")
+    assert rec["status"] == "solved" and rec["success"]
+    assert rec["verified"] and rec["limits_ok"]
+    assert rec["lower_bound"] is not None and not rec["lower_bound_certified"]
+    assert rec["walk"][0] == "ARB" and rec["walk"][-2:] == ["RB", TARGET]
+    assert np.allclose(res.trajectory[-1][:7], q_t, atol=1e-6)
+    assert rec["duration"] == pytest.approx(mg.duration(res))
+    assert 0.5 <= rec["duration"] <= 2.5 and rec["num_solves"] > 0
