@@ -4,7 +4,18 @@ Everything in this module is an ordinary user of the graph model:
 
 * :func:`load_regions_yaml` reads Drake-style region files (name -> ``{ambient_dimension, A, b}``),
 * :func:`overlap_pairs` finds the pairs of regions whose intersection has a Chebyshev ball of
-  positive radius (one LP per pair).
+  positive radius (one LP per pair);
+* :class:`MotionPlanningSpec` and :func:`build_motion_graph` turn regions into a graph of
+  convex sets: one vertex per region with knots ``(q, q̇)`` (double integrator, constant
+  acceleration per visit) or ``(q, q̇, q̈)`` (triple integrator, constant jerk), an edge per
+  overlap (end knot in both regions) and a self-loop per region, a duration ``Δt`` per edge
+  traversal, minimum-time cost ``Δt + w ||u||²``, optional containment of the Bézier control
+  points, the synthesis surrogate ``δ(||q_u - q_t||² + ||q_v - q_t||²)`` and a target vertex
+  reached at rest (fixed ``q_t``, the whole target region, or the goal carried in the state);
+* :func:`check_motion_limits` re-checks a solved walk (limits on a dense grid, knots, control
+  points), :func:`sample_trajectory` evaluates it;
+* :func:`retime_walk` is the 0.25 s -> 0.125 s re-timing post-process of problems.md §3.5
+  (also as a search hook, :func:`make_retime_hook`).
 """
 
 from __future__ import annotations
@@ -950,7 +961,7 @@ def check_motion_limits(
                         max(jv, 0.0), knot, dyn, cp, spec.contain_control_points, path, tol)
 
 
-def retime_blocks(walk: Sequence[str], target: str | None = None) -> list[list[int]]:
+def retime_blocks(walk: Sequence[str]) -> list[list[int]]:
     """Blocks of consecutive steps visiting the same region (a step visits its tail vertex).
 
     Returns
