@@ -526,8 +526,9 @@ def run_trial(
     -------
     dict
         ``query, status, success, cost, duration, lower_bound, lower_bound_certified, wall_s,
-        solver_s, simulated_parallel_s, num_solves, expansions, verified, limits_ok, limits,
-        walk``; ``success`` means solved, verified and within every limit.
+        solver_s, simulated_parallel_s, num_solves, postprocess_solves, expansions, backtracks,
+        verified, limits_ok, limits, walk``; ``success`` means solved, verified and within
+        every limit.
     """
     from ..verify import verify_walk
 
@@ -559,7 +560,9 @@ def run_trial(
         "solver_s": float(t.solver_s),
         "simulated_parallel_s": _num(t.simulated_parallel_s),
         "num_solves": int(s.num_solves),
+        "postprocess_solves": int(s.postprocess_solves),
         "expansions": int(s.expansions),
+        "backtracks": int(s.backtracks),
         "verified": verified,
         "limits_ok": limits_ok,
         "limits": limits,
