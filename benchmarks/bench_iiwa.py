@@ -137,6 +137,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--no-retime", action="store_true", help="skip the 0.125 s re-timing")
     ap.add_argument("--control-points", action="store_true",
                     help="contain the middle Bezier control points too")
+    ap.add_argument("--dt", type=float, default=0.25,
+                    help="visit duration (0.125 with --no-retime: the paper's literal variant; "
+                         "needs its own synthesis)")
     ap.add_argument("--time-limit", type=float, default=300.0, help="per query (s)")
     ap.add_argument("--spp-trials", type=int, default=0, help="SPP + TOPP queries (0 to skip)")
     ap.add_argument("--spp-time-limit", type=float, default=60.0)
@@ -145,7 +148,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = ap.parse_args(argv)
 
     queries = iiwa.make_iiwa_queries(args.seed)[: args.trials]
-    mg = iiwa.iiwa_graph(contain_control_points=args.control_points)
+    if args.dt == 0.25:
+        mg = iiwa.iiwa_graph(contain_control_points=args.control_points)
+    else:
+        mg = iiwa.build_iiwa_graph(contain_control_points=args.control_points, dt=args.dt)
     t0 = time.perf_counter()
     ctg = iiwa.synthesize(mg, cache_path=args.cache)
     synth_wall = time.perf_counter() - t0
