@@ -124,7 +124,9 @@ class SynthesisOptions:
         when the largest elimination front (certificate entries plus the potential variables
         coupled to them) exceeds 600, else the simple ``"qdldl"``: measured on a shared 2-core
         machine, qdldl was about 2x faster on fronts of about 300 (skill chaining, footsteps)
-        and faer about 5x faster on fronts of about 940 (the 7-DoF arm).
+        and faer about 5x faster on fronts of about 940 (the 7-DoF arm).  With ``"auto"`` the
+        one retry after a numerical failure (loosened gaps, method.md section 9) also switches
+        to the other backend.
     """
 
     mode: str = "swp"
@@ -911,7 +913,11 @@ def synthesize_cost_to_go(
     status, x, solve_time, obj = _solve(P, q, A, b, cones, opts.settings, linear_solver)
     attempts = [status]
     if status not in Status.OK:
-        _progress(opts, t0, f"solver status {status}; retrying with loosened gap tolerances")
+        if opts.linear_solver == "auto" and status == Status.NUMERICAL_FAILURE:
+            # the two factorizations fail on different problems (measured on the 7-DoF arm)
+            linear_solver = "qdldl" if linear_solver == "faer" else "faer"
+        _progress(opts, t0, f"solver status {status}; retrying with loosened gap tolerances "
+                  f"({linear_solver})")
         status, x, st2, obj = _solve(P, q, A, b, cones, opts.settings.loosened(),
                                      linear_solver)
         solve_time += st2
