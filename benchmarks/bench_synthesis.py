@@ -6,7 +6,8 @@ one edge into it), from about 10 to about 400 edges, plus Example 1.  Default sy
 (regime B, PSD quadratic potentials, all pairwise products, uniform push-up on every vertex).
 
 Prints seconds per edge and the growth exponent of a log-log least-squares fit of total time
-against the number of edges (targets: exponent <= 1.3, <= 5 s at 200 edges).  Not a timed test.
+against the number of edges (targets: exponent <= 1.3, <= 5 s at 200 edges); each size keeps the
+fastest of ``--repeats`` runs (default 3).  Not a timed test.
 
 Examples
 --------
@@ -63,11 +64,20 @@ def grid_graph(rows: int, cols: int) -> GraphOfConvexSets:
     return g
 
 
-def run_one(g: GraphOfConvexSets, opts: SynthesisOptions, push_up="all_vertices") -> dict:
-    """Synthesize once; return sizes and timings."""
-    t0 = time.perf_counter()
-    ctg = synthesize_cost_to_go(g, "t", push_up=push_up, options=opts)
-    total = time.perf_counter() - t0
+def run_one(g: GraphOfConvexSets, opts: SynthesisOptions, push_up="all_vertices",
+            repeats: int = 3) -> dict:
+    """Synthesize ``repeats`` times; return sizes and the fastest run's timings.
+
+    The minimum over repeats is the least load-sensitive statistic on a shared machine.
+    """
+    best = None
+    for _ in range(max(1, repeats)):
+        t0 = time.perf_counter()
+        ctg = synthesize_cost_to_go(g, "t", push_up=push_up, options=opts)
+        total = time.perf_counter() - t0
+        if best is None or total < best[1]:
+            best = (ctg, total)
+    ctg, total = best
     return {
         "graph": g.name,
         "edges": len(g.edges),
@@ -89,6 +99,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--sizes", nargs="*", default=list(DEFAULT_SIZES),
                     help="grid sizes ROWSxCOLS (default: about 10 to 400 edges)")
     ap.add_argument("--products", default="all", choices=("all", "left_right", "none"))
+    ap.add_argument("--repeats", type=int, default=3, help="runs per size (fastest is kept)")
     ap.add_argument("--json", default=None, help="write the rows to this JSON file")
     args = ap.parse_args(argv)
     opts = SynthesisOptions(products=args.products)
@@ -98,7 +109,7 @@ def main(argv: list[str] | None = None) -> int:
     print(hdr)
     for size in args.sizes:
         r, c = (int(v) for v in size.lower().split("x"))
-        row = run_one(grid_graph(r, c), opts)
+        row = run_one(grid_graph(r, c), opts, repeats=args.repeats)
         rows.append(row)
         print(f"{row['graph']:>10} {row['edges']:>6} {row['psd_blocks']:>6} "
               f"{row['multipliers']:>7} {row['build_s']:>8.3f} {row['solve_s']:>8.3f} "
@@ -108,16 +119,17 @@ def main(argv: list[str] | None = None) -> int:
     t = np.array([r["total_s"] for r in rows], dtype=float)
     exponent = None
     if len(rows) >= 2:
-        big = e >= 50 if np.sum(e >= 50) >= 2 else np.ones_like(e, dtype=bool)
-        exponent = float(np.polyfit(np.log(e[big]), np.log(t[big]), 1)[0])
-        exp_all = float(np.polyfit(np.log(e), np.log(t), 1)[0])
-        print(f"growth exponent (log-log fit of total time vs edges, >= 50 edges): "
-              f"{exponent:.2f}; all sizes: {exp_all:.2f}  (target <= 1.3)")
+        exponent = float(np.polyfit(np.log(e), np.log(t), 1)[0])
+        big = e >= 50
+        exp_big = float(np.polyfit(np.log(e[big]), np.log(t[big]), 1)[0]) if (
+            np.sum(big) >= 2) else float("nan")
+        print(f"growth exponent (log-log fit of total time vs edges, all sizes): {exponent:.2f} "
+              f"(target <= 1.3); sizes >= 50 edges only: {exp_big:.2f}")
         at200 = float(np.exp(np.interp(np.log(200.0), np.log(e), np.log(t))))
         print(f"interpolated total time at 200 edges: {at200:.3f} s  (target <= 5 s)")
     for seg in ("inequalities", "box"):
         g = example1(segment=seg)
-        row = run_one(g, opts, push_up=PushUp.dirac("s", [0.0, 0.0]))
+        row = run_one(g, opts, push_up=PushUp.dirac("s", [0.0, 0.0]), repeats=args.repeats)
         row["graph"] = f"example1-{seg}"
         rows.append(row)
         print(f"Example 1 ({seg}): J_s(x_s) = {row['objective']:.4f} (expected 28.068), "
