@@ -79,7 +79,13 @@ def run_queries(instances, ctg, options, label: str, *, shared_graph: bool = Fal
     out = []
     for k, inst in enumerate(instances):
         g = sc.skill_chaining_graph() if shared_graph else sc.build_skill_chaining_graph()
-        rec = sc.run_trial(inst, ctg, options, gcs=g, fallback=fallback)
+        t0 = time.perf_counter()
+        try:
+            rec = sc.run_trial(inst, ctg, options, gcs=g, fallback=fallback)
+        except Exception as exc:  # a failing query (e.g. MemoryError) is a row, not a crash
+            rec = {"instance": inst.name, "status": f"error: {type(exc).__name__}: {exc}"[:200],
+                   "success": False, "cost": None, "wall_s": time.perf_counter() - t0,
+                   "expansions": None, "num_solves": None, "fallback_used": None}
         del g
         out.append(rec)
         if verbose:
