@@ -279,10 +279,11 @@ class ProgramCache(OrderedDict):
     """A dict of compiled programs that forgets the least recently used beyond ``maxsize``.
 
     Each compiled program keeps its Clarabel solver, so an unbounded cache grows with every
-    distinct vertex sequence a long benchmark meets; the default of 4096 programs bounds it.
+    distinct vertex sequence a long benchmark meets (about 1 MB per program with prefix
+    re-optimization on the skill-chaining graph); the default of 1024 programs bounds it.
     """
 
-    def __init__(self, maxsize: int = 4096) -> None:
+    def __init__(self, maxsize: int = 1024) -> None:
         super().__init__()
         self.maxsize = maxsize
 
