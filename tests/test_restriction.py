@@ -84,6 +84,10 @@ def test_query_errors_name_the_vertex():
         solve_restriction(g, list("sabct"), [1.0, 0.0], X_TARGET)
     with pytest.raises(InfeasibleQueryError, match="dimension 3"):
         solve_restriction(g, list("sabct"), [0.0, 0.0, 0.0], X_TARGET)
+    with pytest.raises(InfeasibleQueryError, match="source point contains NaN"):
+        solve_restriction(g, list("sabct"), [np.nan, 0.0], X_TARGET)
+    with pytest.raises(InfeasibleQueryError, match="target point contains NaN or inf"):
+        solve_restriction(g, list("sabct"), X_SOURCE, [np.inf, 0.0])
     with pytest.raises(GCSModelError, match="missing edge"):
         solve_restriction(g, list("sbt"), X_SOURCE, X_TARGET)
     with pytest.raises(GCSModelError, match="at least two"):

@@ -12,6 +12,14 @@ from gcswalk import (
 )
 
 
+@pytest.mark.parametrize("S", [Box([0, 0], [1, 1]), Point([0.5, 0.5]),
+                               Ellipsoid(np.eye(2), [0.5, 0.5])])
+def test_non_finite_points_are_never_contained(S):
+    for bad in ([np.nan, 0.5], [0.5, np.inf], [-np.inf, np.nan]):
+        assert S.violation(bad) == np.inf
+        assert not S.contains(bad)
+
+
 def test_point_rows_and_membership():
     p = Point([1.0, 2.0])
     assert p.dim == 2 and p.is_point

@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from typing import NamedTuple
 
 import clarabel
 import numpy as np
@@ -133,9 +134,8 @@ CANDIDATE_SETTINGS = SolverSettings(1e-6, 1e-6, 1e-6, 1e-6, 1e-6, 200)
 FINAL_SETTINGS = SolverSettings(max_iter=200)
 
 
-@dataclass(frozen=True)
-class ConicSolution:
-    """Outcome of one conic solve."""
+class ConicSolution(NamedTuple):
+    """Outcome of one conic solve (a named tuple: cheap to build on the re-solve hot path)."""
 
     status: str
     x: np.ndarray
@@ -143,7 +143,6 @@ class ConicSolution:
     solve_time: float
     wall_time: float
     iterations: int
-    z: np.ndarray = field(default=None)  # type: ignore[assignment]
 
 
 class ConicBuilder:
@@ -355,7 +354,7 @@ class ConicProgram:
         x = np.asarray(sol.x, dtype=float)
         obj = float(sol.obj_val) + self.constant if status in Status.OK else np.nan
         return ConicSolution(status, x, obj, t2 - t1, time.perf_counter() - t0,
-                             int(sol.iterations), np.asarray(sol.z, dtype=float))
+                             int(sol.iterations))
 
     def __getstate__(self):
         state = self.__dict__.copy()

@@ -15,6 +15,7 @@ entries of ``b`` and the terminal factor ``F`` entries of ``A`` and ``b``.
 
 from __future__ import annotations
 
+import math
 import time
 import weakref
 from collections import OrderedDict
@@ -49,20 +50,40 @@ def check_point(gcs: GraphOfConvexSets, vertex: str, x, what: str, tol: float = 
         Naming the vertex when ``x`` has the wrong size, is not finite or lies outside the set.
     """
     S = gcs.vertex(vertex).set
-    x = np.asarray(x, dtype=float).reshape(-1)
+    x = np.asarray(x, dtype=float)
+    if x.ndim != 1:
+        x = x.reshape(-1)
     if x.size != S.dim:
         raise InfeasibleQueryError(
             f"{what} has dimension {x.size}, vertex {vertex!r} has dimension {S.dim}"
         )
-    if not np.isfinite(x).all():
+    # x.x is finite for every finite x short of overflow; only then is the elementwise test needed
+    if not math.isfinite(x @ x) and not np.isfinite(x).all():
         raise InfeasibleQueryError(f"{what} contains NaN or inf")
-    viol = S.violation(x)
+    viol = S._violation(x)
     if viol > tol:
         raise InfeasibleQueryError(
             f"{what} {np.round(x, 6).tolist()} lies outside the set of vertex {vertex!r} "
             f"(violation {viol:.3g})"
         )
     return x
+
+
+def _unpacker(blocks: list[np.ndarray]):
+    """A function ``x -> tuple(x[i] for i in blocks)`` for blocks of contiguous indices.
+
+    Slices are cheaper than index arrays; when every block is empty (no edge variables) the
+    result is one shared read-only empty array per block.
+    """
+    if all(i.size == 0 for i in blocks):
+        empties = (_EMPTY,) * len(blocks)
+        return lambda x: empties
+    slices = [slice(int(i[0]), int(i[0]) + i.size) if i.size else slice(0, 0) for i in blocks]
+    return lambda x: tuple([x[s] for s in slices])
+
+
+_EMPTY = np.empty(0)
+_EMPTY.flags.writeable = False
 
 
 def _add_set(b: ConicBuilder, cols: np.ndarray, S: ConvexSet) -> None:
@@ -118,6 +139,8 @@ class WalkProgram:
         b = ConicBuilder()
         self.iy = [b.add_variables(v.dim) for v in verts]
         self.iu = [b.add_variables(e.edge_var_dim) for e in self.edges]
+        self._y_unpack = _unpacker(self.iy)
+        self._u_unpack = _unpacker(self.iu)
         # source: y_0 = x_source (parameter), or y_0 anywhere in its set
         self.free_source = free_source
         n0 = verts[0].dim
@@ -196,7 +219,7 @@ class WalkProgram:
 
     def unpack(self, x: np.ndarray) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
         """Split a solution vector into points ``y_0..y_K`` and edge values ``u_1..u_K``."""
-        return tuple(x[i] for i in self.iy), tuple(x[i] for i in self.iu)
+        return self._y_unpack(x), self._u_unpack(x)
 
     def step_costs(self, gcs: GraphOfConvexSets, ys, us) -> tuple[float, ...]:
         """Per-step true cost (edge plus head vertex cost) of the first ``len(us)`` steps."""
@@ -254,8 +277,11 @@ class WalkProgram:
     def step_costs_at(self, x: np.ndarray) -> np.ndarray:
         """Per-step true costs (edge plus head vertex) at a raw solution vector ``x``."""
         xs = x[self._ce_idx]
-        v = xs * (self._ce_Q @ xs) + self._ce_q * xs
-        out = np.add.reduceat(v, self._ce_starts) + self._ce_c
+        v = self._ce_Q @ xs
+        v += self._ce_q
+        v *= xs
+        out = np.add.reduceat(v, self._ce_starts)
+        out += self._ce_c
         for step, cols, t in self._ce_norms:
             out[step] += t(x[cols])
         return out
@@ -370,6 +396,10 @@ def compile_walk(
     return prog, False
 
 
+_ONE_SOLVE = SearchStats(num_solves=1)
+_ONE_FAILED_SOLVE = SearchStats(num_solves=1, failed_solves=1)
+
+
 def solve_restriction(
     gcs: GraphOfConvexSets,
     walk: Sequence[str],
@@ -435,7 +465,7 @@ def solve_restriction(
     return _result_from_solution(
         gcs, prog, sol, x_target,
         Timings(time.perf_counter() - t0, 0.0 if cached else prog.build_time, sol.solve_time),
-        SearchStats(num_solves=1, failed_solves=int(sol.status not in Status.OK)),
+        _ONE_SOLVE if sol.status in Status.OK else _ONE_FAILED_SOLVE,
         overrides,
     )
 

@@ -14,6 +14,7 @@ solver.
 from __future__ import annotations
 
 import hashlib
+import math
 from collections.abc import Sequence
 from functools import cached_property
 
@@ -127,8 +128,15 @@ class ConvexSet:
         x = np.asarray(x, dtype=float).reshape(-1)
         if x.size != self.dim:
             raise GCSModelError(f"point has dimension {x.size}, set has dimension {self.dim}")
+        if not np.isfinite(x).all():
+            return math.inf
+        return self._violation(x)
+
+    def _violation(self, x: np.ndarray) -> float:
+        """:meth:`violation` for a finite float vector of the right size (no checks)."""
         M, r = self._stacked_rows
-        worst = float((M @ x - r).max()) if r.size else 0.0
+        # a list's max is faster than ndarray.max for the few rows of a typical set
+        worst = max((M.dot(x) - r).tolist(), default=0.0)
         for E, c in self.ellipsoid_rows():
             worst = max(worst, float(np.linalg.norm(E @ (x - c)) - 1.0))
         return max(worst, 0.0)
