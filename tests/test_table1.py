@@ -77,9 +77,24 @@ def test_resume_skips_completed_trials_and_writes_reports(tmp_path, monkeypatch)
     md = (tmp_path / "table1.md").read_text()
     assert "| V-B SWP |" in md and "0.36 (2.67)" in md and "comparable with the paper" in md
     assert "50% (2 trials)" in md  # the baselines' second trial timed out
+    # the generated verdicts compare with the paper's numbers
+    assert "* **V-B SPP** meets the success rate (50% against 0%); succeeds where the paper's " \
+        "baseline timed out" in md
+    assert "* **V-C 8a SPP** misses the success rate (50% against 61%)" in md
+    assert "meets the median solve time and its p90 in wall-clock time (0.15 (0.19) s against " \
+        "0.45 (0.54) s" in md  # V-A SWP: wall 0.1 and 0.2 s
+    rec = json.loads(lines[0])
+    assert rec["time_limit_s"] == 300.0 and "load_avg_1min" in rec and "commit" in rec
     assert (tmp_path / "table1.csv").read_text().count("\n") == len(rows) + 1
     assert (tmp_path / "table1.png").stat().st_size > 5000
     rec = json.loads(lines[0])
     for key in ("problem", "row", "seed", "query", "status", "cost", "wall_s", "solver_s",
                 "simulated_parallel_s", "num_solves", "verified"):
         assert key in rec
+
+
+def test_paper_numbers_parse_the_table_cells():
+    assert table1._paper_numbers("0.45 (0.54)") == (0.45, 0.54)
+    assert table1._paper_numbers("2.83 (N/A)") == (2.83, None)
+    assert table1._paper_numbers("timed out") == (None, None)
+    assert table1._paper_numbers("61%") == (61.0, None)

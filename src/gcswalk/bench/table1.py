@@ -320,6 +320,26 @@ def _machine() -> dict[str, str]:
             "platform": platform.platform(), "gcswalk": __version__, **versions}
 
 
+def _load_average() -> float | None:
+    """The 1-minute load average (``None`` where the OS has none): how shared the CPU was."""
+    try:
+        return float(os.getloadavg()[0])
+    except (AttributeError, OSError):
+        return None
+
+
+def _commit() -> str | None:
+    """The git commit of the gcswalk source tree when it is a checkout (else ``None``)."""
+    import subprocess
+
+    try:
+        r = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
+                           text=True, timeout=10, cwd=Path(__file__).resolve().parent)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return r.stdout.strip() or None if r.returncode == 0 else None
+
+
 def _done(path: Path) -> set[tuple[str, str]]:
     done = set()
     if path.exists():
@@ -358,6 +378,7 @@ def run_table1(
     out.mkdir(parents=True, exist_ok=True)
     jsonl = out / "trials.jsonl"
     done = _done(jsonl)
+    commit = _commit()
     problems: dict[str, _Problem] = {}
     run = skipped = 0
     for key in rows:
@@ -401,6 +422,9 @@ def run_table1(
                 "num_solves": rec.get("num_solves"),
                 "verified": rec.get("verified"),
                 "harness_wall_s": wall,
+                "time_limit_s": time_limit,
+                "load_avg_1min": _load_average(),
+                "commit": commit,
                 "extra": {k: v for k, v in rec.items()
                           if k in ("duration", "expansions", "contact_ok", "limits_ok",
                                    "velocity_limited_duration", "acceleration_violation_ratio",
@@ -461,10 +485,61 @@ def summarize(out: Path) -> list[dict[str, Any]]:
             "sim16": _stats(sim),
             "cost": _stats([r["cost"] for r in ok]),
             "statuses": sorted({r["status"] for r in recs}),
+            "load": _stats([r.get("load_avg_1min") for r in recs])[0],
+            "commits": sorted({r["commit"] for r in recs if r.get("commit")}),
+            "time_limits": sorted({r["time_limit_s"] for r in recs if r.get("time_limit_s")}),
             "wall_all": [r["wall_s"] for r in ok],
             "cost_all": [r["cost"] for r in ok if r["cost"] is not None],
         })
     return rows
+
+
+def _paper_numbers(text: str) -> tuple[float | None, float | None]:
+    """``"0.45 (0.54)"`` -> (0.45, 0.54); ``"2.83 (N/A)"`` -> (2.83, None); else (None, None)."""
+    parts = text.replace("(", " ").replace(")", " ").replace("%", " ").split()
+    nums = []
+    for t in parts[:2]:
+        try:
+            nums.append(float(t))
+        except ValueError:
+            nums.append(None)
+    nums += [None] * (2 - len(nums))
+    return nums[0], nums[1]
+
+
+def _verdicts(r: dict[str, Any]) -> str:
+    """One sentence per paper number of a row: where this run meets or misses it."""
+    p = PAPER[r["row"]]
+    said = []
+    ours_s, paper_s = 100 * r["success"], _paper_numbers(p[3])[0]
+    if paper_s is not None:
+        if ours_s == paper_s == 0:
+            said.append("fails on every trial, as in the paper (0%)")
+        else:
+            word = "meets" if ours_s >= paper_s else "misses"
+            said.append(f"{word} the success rate ({ours_s:.0f}% against {p[3]})")
+    syn, paper_syn = r["synthesis_s"], _paper_numbers(p[0])[0]
+    if syn is not None and paper_syn is not None:
+        word = "meets" if syn <= paper_syn else "misses"
+        said.append(f"{word} the synthesis time ({syn:.3g} s against {paper_syn:g} s)")
+    (wm, w90), (pm, p90) = r["wall"], _paper_numbers(p[1])
+    if wm is None:
+        if pm is not None:
+            said.append(f"has no successful trial to time (paper: {p[1]} s)")
+    elif pm is None:
+        said.append(f"succeeds where the paper's baseline {p[1]} (wall {wm:.3g} s median)")
+    else:
+        med = "meets" if wm <= pm else "misses"
+        tail = "" if p90 is None else (" and its p90" if (w90 <= p90) == (wm <= pm) else
+                                       f", {'meets' if w90 <= p90 else 'misses'} its p90")
+        sim = "" if r["sim16"][0] is None else f"; simulated 16-core: {_fmt(*r['sim16'])} s"
+        said.append(f"{med} the median solve time{tail} in wall-clock time "
+                    f"({_fmt(wm, w90)} s against {p[1]} s{sim})")
+    cm, pcm = r["cost"][0], _paper_numbers(p[2])[0]
+    if cm is not None and pcm is not None:
+        word = "meets (at most)" if cm <= pcm * 1.005 else "misses (above)"
+        said.append(f"{word} the paper's median cost ({cm:.3g} against {pcm:g})")
+    return f"* **{r['row']}** " + "; ".join(said) + "."
 
 
 def write_reports(out: Path) -> list[Path]:
@@ -479,8 +554,9 @@ def write_reports(out: Path) -> list[Path]:
         f"clarabel {machine['clarabel']}, drake {machine['pydrake']}, toppra {machine['toppra']}.",
         "",
         "| row | synthesis (s) | solve time, wall (s) | solver time (s) | simulated 16-core (s) "
-        "| cost | success | paper: synthesis | paper: solve time | paper: cost | paper: success |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| cost | success | verified | paper: synthesis | paper: solve time | paper: cost "
+        "| paper: success |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     csv_rows = []
     for r in rows:
@@ -489,7 +565,8 @@ def write_reports(out: Path) -> list[Path]:
         md.append(
             f"| {r['row']} | {synth} | {_fmt(*r['wall'])} | {_fmt(*r['solver'])} | "
             f"{_fmt(*r['sim16'])} | {_fmt(*r['cost'])} | {100 * r['success']:.0f}% "
-            f"({r['trials']} trials) | {p[0]} | {p[1]} | {p[2]} | {p[3]} |"
+            f"({r['trials']} trials) | {r['verified']}/{r['trials']} | {p[0]} | {p[1]} | "
+            f"{p[2]} | {p[3]} |"
         )
         csv_rows.append({
             "row": r["row"], "trials": r["trials"], "success_rate": r["success"],
@@ -498,7 +575,8 @@ def write_reports(out: Path) -> list[Path]:
             "solver_median_s": r["solver"][0], "solver_p90_s": r["solver"][1],
             "sim16_median_s": r["sim16"][0], "sim16_p90_s": r["sim16"][1],
             "cost_median": r["cost"][0], "cost_p90": r["cost"][1],
-            "statuses": " ".join(r["statuses"]),
+            "statuses": " ".join(r["statuses"]), "verified": r["verified"],
+            "load_avg_median": r["load"], "commits": " ".join(r["commits"]),
             "paper_synthesis_s": p[0], "paper_solve_s": p[1], "paper_cost": p[2],
             "paper_success": p[3],
         })
@@ -517,6 +595,25 @@ def write_reports(out: Path) -> list[Path]:
         "* **synthesis** — build plus solve time of the cost-to-go SDP, done once per graph.",
         "* **success** — solved within the time limit and accepted by the independent verifier "
         "(plus the limits check for V-A and the TOPP limits for SPP+TOPP).",
+        "* **verified** — trials whose result passed the independent check (the verifier for "
+        "SWP rows, the limits check for SPP+TOPP; empty for baselines that found nothing).",
+        "",
+        "## Where this run meets or misses the paper",
+        "",
+        "Generated from the numbers above. Times: ours are wall-clock on this machine, the "
+        "paper's were simulated 16-core solver times; the query instances come from our "
+        "generators (problems.md), so costs compare in distribution, not instance by instance.",
+        "",
+        *[_verdicts(r) for r in rows],
+        "",
+        "## Run conditions",
+        "",
+        *[f"* {r['row']}: {r['trials']} trials, time limit "
+          + (" / ".join(f"{t:g} s" for t in r["time_limits"]) or "unrecorded")
+          + ", median 1-minute load average "
+          + ("unknown" if r["load"] is None else f"{r['load']:.2f}")
+          + f" on {machine['cores']} cores, gcswalk commit "
+          + (", ".join(r["commits"]) or "unknown") + "." for r in rows],
     ]
     (out / "table1.md").write_text("\n".join(md) + "\n")
     with (out / "table1.csv").open("w", newline="") as f:
