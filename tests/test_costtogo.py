@@ -676,3 +676,47 @@ def test_property_lower_bound_and_bellman(instance):
     assert lb <= best + 1e-6
     rep = check_bellman(g, ctg, samples=40)
     assert rep.passed, (rep.worst_edge, rep.min_relative)
+
+
+# ------------------------------------------------------- restricted potentials, null directions
+def test_potential_basis_and_null_direction_reduction():
+    """``J_D`` restricted to a function of ``x_1``; the self-loop certificate then has the null
+    direction ``(0, 1, 0, 1)`` (cost and potentials ignore a common shift of ``x_2``), which
+    ``reduce_null_directions`` removes exactly: same optimum, a smaller LMI."""
+    g = one_set_graph(Box([1, 1], [3, 3]), (2.0, 2.0))
+    basis = {"D": np.array([[1.0, 0, 0], [0, 1.0, 0]])}
+    out = {}
+    for reduce in (False, True):
+        opts = SynthesisOptions(products="none", reduce_null_directions=reduce)
+        out[reduce] = synthesize_cost_to_go(g, "t", options=opts, potential_basis=basis)
+    plain, red = out[False], out[True]
+    assert red.objective == pytest.approx(plain.objective, abs=1e-5)
+    P = red.potential("D")
+    assert P.shape == (3, 3) and np.allclose(P[2], 0) and np.allclose(P[:, 2], 0)
+    assert sorted(red.sizes.psd_block_dims) == [2, 3, 4]  # J_D, edge to t, reduced self-loop
+    assert sorted(plain.sizes.psd_block_dims) == [2, 3, 5]
+    assert red.sizes.num_rows < plain.sizes.num_rows
+    assert check_bellman(g, red, samples=200).passed
+    full = synthesize_cost_to_go(g, "t", options=SynthesisOptions(products="none"))
+    assert red.objective <= full.objective + 1e-6  # a restricted family
+
+
+def test_null_direction_reduction_is_exact_without_null_directions():
+    g = example1()
+    a = synthesize_cost_to_go(g, "t", push_up=PushUp.dirac("s", [0, 0]),
+                              options=SynthesisOptions(products="none"))
+    b = synthesize_cost_to_go(g, "t", push_up=PushUp.dirac("s", [0, 0]),
+                              options=SynthesisOptions(products="none",
+                                                       reduce_null_directions=True))
+    assert b.objective == pytest.approx(a.objective, rel=1e-5)
+    assert b.sizes.psd_block_dims == a.sizes.psd_block_dims
+
+
+def test_potential_basis_validated():
+    g = one_set_graph(Box([1, 1], [3, 3]), (2.0, 2.0))
+    with pytest.raises(GCSModelError, match="shape"):
+        synthesize_cost_to_go(g, "t", potential_basis={"D": np.eye(2)})
+    with pytest.raises(GCSModelError, match="first row"):
+        synthesize_cost_to_go(g, "t", potential_basis={"D": np.array([[0.5, 0, 0]])})
+    with pytest.raises(GCSModelError):
+        synthesize_cost_to_go(g, "t", potential_basis={"nope": np.eye(3)})

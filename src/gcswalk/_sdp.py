@@ -186,6 +186,9 @@ class Lift:
         Affine images ``E_k (x - c_k) = ell_k xi`` of the ellipsoid rows (feasibility test).
     empty : bool
         True when the equalities or a constant row show the set is empty.
+    lmi_dim : int
+        Size of the certificate LMI added for it (``dim``, or less after
+        ``certificate_block(reduce=True)``; 0 before).
     """
 
     dim: int
@@ -196,6 +199,7 @@ class Lift:
     G: list[np.ndarray] = field(default_factory=list)
     ell: list[np.ndarray] = field(default_factory=list)
     empty: bool = False
+    lmi_dim: int = 0
 
 
 class _Raw:
@@ -648,12 +652,28 @@ def product_pairs(side: np.ndarray, mode: str) -> tuple[np.ndarray, np.ndarray]:
     return i.ravel(), j.ravel()
 
 
+def null_directions(mats: list[np.ndarray], m: int, tol: float = 1e-10):
+    """Orthonormal bases ``(T_K, T_N)`` of ``R^m`` with ``M T_N = 0`` for every ``M`` in ``mats``.
+
+    ``T_N`` spans the common null space of the stacked matrices (relative tolerance ``tol`` on
+    the singular values), ``T_K`` its orthogonal complement.
+    """
+    S = np.vstack([M.reshape(-1, m) for M in mats]) if mats else np.zeros((0, m))
+    if S.shape[0] == 0:
+        return np.zeros((m, 0)), np.eye(m)
+    _, sv, Vt = np.linalg.svd(S, full_matrices=True)
+    scale = max(1.0, float(sv[0]) if sv.size else 0.0)
+    rank = int(np.sum(sv > tol * scale))
+    return Vt[:rank].T, Vt[rank:].T
+
+
 def certificate_block(
     asm: Assembler,
     lift: Lift,
     potentials: list[tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]],
     products: str,
     homogeneous: bool = False,
+    reduce: bool = False,
 ) -> int:
     """Add one certificate LMI; returns the number of scalar multipliers it allocated.
 
@@ -662,7 +682,34 @@ def certificate_block(
     potentials : list of (sign, F, cols, pi, pj)
         ``sign * F^T P F`` with ``P`` parameterized by the variables ``cols`` at the
         upper-triangle positions ``(pi, pj)``.
+    reduce : bool
+        Remove the directions ``t`` of ``z`` in which no quadratic part of the certificate can
+        be nonzero (``t`` in the null space of the quadratic parts of the constant residual,
+        of every potential map and of every quadratic row; only without products).  For a
+        PSD matrix with ``M_tt = 0`` also ``M_0t = 0``, so the LMI shrinks to the complement
+        and each removed direction becomes one linear equality on the multipliers (exact).
+        ``lift.lmi_dim`` records the size of the LMI actually added.
     """
+    original = lift
+    null_eqs = None
+    if reduce and not homogeneous and lift.dim > 2:
+        pi0, _ = product_pairs(lift.side, products) if lift.W.shape[0] else (np.zeros(0), None)
+        if pi0.size == 0:
+            m = lift.dim - 1
+            mats = [lift.C0[1:, 1:]] + [F[1:, 1:] for _, F, vc, _, _ in potentials if vc.size]
+            mats += [G[1:, 1:] for G in lift.G]
+            TK, TN = null_directions(mats, m)
+            if TN.shape[1]:
+                K = np.zeros((lift.dim, 1 + TK.shape[1]))
+                K[0, 0] = 1.0
+                K[1:, 1:] = TK
+                # M_0t = C0_0t - lambda^T W_t / 2 - sum_k mu_k G_k,0t must vanish
+                null_eqs = (lift.C0[0, 1:] @ TN, lift.W[:, 1:] @ TN,
+                            [G[0, 1:] @ TN for G in lift.G])
+                lift = Lift(dim=K.shape[1], maps=lift.maps, C0=_sym(K.T @ lift.C0 @ K),
+                            W=lift.W @ K, side=lift.side, G=[_sym(K.T @ G @ K) for G in lift.G],
+                            ell=lift.ell, empty=lift.empty)
+                potentials = [(sg, F @ K, vc, pi, pj) for sg, F, vc, pi, pj in potentials]
     D = lift.dim
     lr, lc, _ = svec_indices(D)
     s0 = lift.C0[lr, lc]
@@ -698,10 +745,31 @@ def certificate_block(
         midx = np.concatenate(mult)
         asm.add_nonneg_vars(midx)
         nmult = midx.size
+    if null_eqs is not None:
+        c_t, w_t, g_t = null_eqs
+        r = c_t.size
+        rr, cc, vv = [], [], []
+        if L:
+            rr.append(np.repeat(np.arange(r), L))
+            cc.append(np.tile(lam, r))
+            vv.append(0.5 * w_t.T.ravel())
+        if lift.G:
+            k = len(lift.G)
+            rr.append(np.repeat(np.arange(r), k))
+            cc.append(np.tile(mu, r))
+            vv.append(np.stack(g_t, axis=1).ravel())
+        if rr:
+            rows_, cols_, vals_ = np.concatenate(rr), np.concatenate(cc), np.concatenate(vv)
+            nz = vals_ != 0
+            asm.add("zero", rows_[nz], cols_[nz], vals_[nz], c_t.copy())
+        elif np.any(np.abs(c_t) > 1e-9):
+            asm.add("zero", np.zeros(0, dtype=int), np.zeros(0, dtype=int), np.zeros(0), c_t.copy())
+    lift_dim_out = D
     coef = np.vstack(coefs) if coefs else np.zeros((0, lr.size))
     colv = np.concatenate(cols) if cols else np.zeros(0, dtype=int)
     dense = np.zeros(colv.size, dtype=bool)
     dense[:npot] = True
     asm.add_lmi(D, s0, colv, coef, homogeneous=homogeneous, dense=dense)
+    original.lmi_dim = lift_dim_out
     return nmult
 

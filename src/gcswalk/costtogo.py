@@ -127,6 +127,13 @@ class SynthesisOptions:
         and faer about 5x faster on fronts of about 940 (the 7-DoF arm).  With ``"auto"`` the
         one retry after a numerical failure (loosened gaps, method.md section 9) also switches
         to the other backend.
+    reduce_null_directions : bool
+        Shrink every certificate LMI without products by the directions in which no quadratic
+        part can be nonzero (``_sdp.certificate_block(reduce=True)``; an exact reformulation:
+        each removed direction becomes one linear equality on the multipliers).  Useful with
+        ``potential_basis`` potentials that ignore some coordinates; needs
+        ``regularization=0`` to find anything (the regularizer is positive definite).
+        Default False.
     """
 
     mode: str = "swp"
@@ -144,6 +151,7 @@ class SynthesisOptions:
     solver: str = "clarabel"
     nonnegative_on_set: bool = True
     linear_solver: str = "auto"
+    reduce_null_directions: bool = False
 
     def __post_init__(self) -> None:
         def choice(name: str, allowed: tuple) -> None:
@@ -163,7 +171,8 @@ class SynthesisOptions:
                 "SynthesisOptions.potential_degree must be 0, 1 or 2, got "
                 f"{self.potential_degree!r}"
             )
-        for name in ("goal_conditioned", "progress", "nonnegative_on_set"):
+        for name in ("goal_conditioned", "progress", "nonnegative_on_set",
+                     "reduce_null_directions"):
             if not isinstance(getattr(self, name), bool):
                 raise GCSModelError(f"SynthesisOptions.{name} must be a bool")
         if not (isinstance(self.num_samples, int) and self.num_samples >= 100):
@@ -691,6 +700,20 @@ def _entry_moment(entry: PushUp, gcs, regime: _sdp.Regime, opts: SynthesisOption
     return M
 
 
+def _check_basis(B, v: str, size: int) -> np.ndarray:
+    """Validate one ``potential_basis`` entry (shape, first row ``e_0``)."""
+    B = np.array(B, dtype=float)
+    if B.ndim != 2 or B.shape[1] != size or not 1 <= B.shape[0] <= size:
+        raise GCSModelError(
+            f"potential_basis[{v!r}] has shape {B.shape}, expected (1 + k, {size}) with k < {size}"
+        )
+    e0 = np.zeros(size)
+    e0[0] = 1.0
+    if not np.all(np.isfinite(B)) or not np.allclose(B[0], e0):
+        raise GCSModelError(f"potential_basis[{v!r}]: the first row must be e_0 = (1, 0, ..., 0)")
+    return B
+
+
 def _edge_name(e: Edge) -> str:
     return f"edge ({e.tail!r}, {e.head!r})"
 
@@ -702,6 +725,7 @@ def synthesize_cost_to_go(
     push_up: str | PushUp | Sequence[PushUp] = "all_vertices",
     terminal: np.ndarray | None = None,
     options: SynthesisOptions = SynthesisOptions(),
+    potential_basis: Mapping[str, np.ndarray] | None = None,
 ) -> CostToGo:
     """Synthesize quadratic cost-to-go lower bounds by one SDP.
 
@@ -719,6 +743,13 @@ def synthesize_cost_to_go(
         Target potential ``T`` (PSD): over ``[1; x]`` (size ``1 + n_t``), or in regime A also
         over ``[1; x; x_t]`` (size ``1 + 2 n_t``).  Default 0; required in regime C.
     options : SynthesisOptions
+    potential_basis : Mapping[str, numpy.ndarray], optional
+        Restricted potential families: vertex name -> matrix ``B`` of shape ``(1 + k, 1 + n)``
+        with first row ``e_0``, where ``[1; x]`` (regime A: ``[1; x; x_t]``) has size
+        ``1 + n``; the potential is then ``J_v = [1; x]^T B^T P B [1; x]`` with a decision
+        matrix ``P`` of size ``1 + k`` (PSD for ``potential_type="psd"``).  A smaller but
+        still valid certificate (every edge condition is enforced unchanged); the returned
+        potentials are expanded to the full basis.  Vertices not named keep the full family.
 
     Returns
     -------
@@ -826,10 +857,16 @@ def synthesize_cost_to_go(
     pot: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]] = {}
     psd_dims: list[int] = []
     deg = opts.potential_degree
+    basis = dict(potential_basis or {})
+    for v in basis:
+        gcs.vertex(v)
     for v in kept:
         S = gcs.vertex(v).set
-        hulls = [_sdp.hull_of(S)] + ([hull_t] if hull_t is not None else [])
-        L = _sdp.hull_lift(hulls)
+        if v in basis:
+            L = _check_basis(basis[v], v, 1 + S.dim + (n_t if rname == "A" else 0))
+        else:
+            hulls = [_sdp.hull_of(S)] + ([hull_t] if hull_t is not None else [])
+            L = _sdp.hull_lift(hulls)
         p = L.shape[0]
         pi, pj = _layout(p, deg)
         cols = asm.variables(pi.size)
@@ -869,9 +906,10 @@ def synthesize_cost_to_go(
             if col is not None:
                 terms.append((1.0, e0, col, zero, zero))
         prod = e.products or opts.products
-        nmult += _sdp.certificate_block(asm, lift, terms, prod, homogeneous=homogeneous)
-        if lift.dim > (2 if homogeneous else 1):
-            psd_dims.append(lift.dim - (1 if homogeneous else 0))
+        nmult += _sdp.certificate_block(asm, lift, terms, prod, homogeneous=homogeneous,
+                                        reduce=opts.reduce_null_directions)
+        if lift.lmi_dim > (2 if homogeneous else 1):
+            psd_dims.append(lift.lmi_dim - (1 if homogeneous else 0))
     if deg == 1 or (deg == 2 and opts.potential_type == "convex" and opts.nonnegative_on_set):
         for v in kept:
             lift = _sdp.vertex_lift(gcs, v, regime, rows, opts.products != "none")
