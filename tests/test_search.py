@@ -246,3 +246,43 @@ def test_potentials_psd_up_to_round_off_are_accepted():
     np.testing.assert_allclose(F.T @ F, np.diag([2.0, 1.0, 0.0]), atol=1e-12)
     with pytest.raises(Exception, match="not PSD"):
         factor_psd(np.diag([1.0, -0.1]), neg_tol=1e-4)
+
+
+@pytest.mark.parametrize("driver", ["greedy", "astar"])
+@pytest.mark.parametrize("prefix", [False, True])
+def test_goal_test_on_generation_finds_the_target_earlier(ex1, driver, prefix):
+    g, ctg = ex1
+    base = SearchOptions(driver=driver, prefix_reoptimization=prefix, lookahead=1)
+    ref = shortest_walk(g, "s", X_SOURCE, "t", X_TARGET, cost_to_go=ctg, options=base)
+    opts = SearchOptions(driver=driver, prefix_reoptimization=prefix, lookahead=1,
+                         goal_test_on_generation=True)
+    r = shortest_walk(g, "s", X_SOURCE, "t", X_TARGET, cost_to_go=ctg, options=opts)
+    assert r.success and verify_walk(g, r).ok
+    assert r.walk == ref.walk == ("s", "a", "a", "a", "b", "c", "b", "t")
+    assert r.cost == pytest.approx(ref.cost, abs=1e-6)
+    # the target node is pushed when its parent is created: one expansion fewer
+    assert r.stats.expansions == ref.stats.expansions - 1
+
+
+def test_goal_test_does_not_solve_a_target_candidate_twice():
+    # s -> a -> t only: the goal test at a's creation is the only solve of (s, a, t)
+    g = GraphOfConvexSets()
+    g.add_vertex("s", Point([0.0]))
+    g.add_vertex("a", Box([0.0], [2.0]))
+    g.add_vertex("t", Point([1.0]))
+    g.add_edge("s", "a", cost=edge_squared_distance(1, constant=1.0))
+    g.add_edge("a", "t", cost=edge_squared_distance(1, constant=1.0))
+    for prefix in (False, True):
+        base = dict(driver="astar", lookahead=1, prefix_reoptimization=prefix,
+                    cycle_elimination=False, run_shortening=False)
+        ref = shortest_walk(g, "s", [0.0], "t", options=SearchOptions(**base))
+        r = shortest_walk(g, "s", [0.0], "t",
+                          options=SearchOptions(**base, goal_test_on_generation=True))
+        assert r.walk == ref.walk == ("s", "a", "t")
+        assert r.cost == pytest.approx(ref.cost, abs=1e-6) and verify_walk(g, r).ok
+        # search solves: ref (s,a) then (a,t); with the goal test (s,a) then (a,t) at a's
+        # creation, and a's expansion (a pops first: no bound) has nothing left to solve
+        assert ref.stats.expansions == r.stats.expansions == 2
+        assert ref.stats.backtracks == 0 and r.stats.backtracks == 1
+        assert (r.num_solves - r.stats.postprocess_solves
+                == ref.num_solves - ref.stats.postprocess_solves == 2)

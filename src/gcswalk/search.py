@@ -65,6 +65,14 @@ class SearchOptions:
         Candidate programs cover the whole path from the source (scores are full costs).
     zero_heuristic : bool
         Drop the cost-to-go term (ablation).
+    goal_test_on_generation : bool
+        When a child is created at a vertex with an edge to the target, also solve the child
+        extended by that edge (one more program) and, if it is feasible, push the resulting
+        target node with its exact cost.  Without it the target is only tried when the child
+        is popped, whose score carries the cost-to-go of the child; where that bound is loose
+        next to the target (e.g. a surrogate target-edge cost in the synthesis), every node
+        scoring below it is expanded first.  The child's own target candidate is then not
+        solved again when it is expanded.  Off by default.
     precompute_k_step_table : bool
         Solve once, per vertex, which k-step walks are feasible from a free start point; online,
         candidates outside the table (or inconsistent with the predecessor's table) are skipped
@@ -101,6 +109,7 @@ class SearchOptions:
     same_state_tol: float = 1e-3
     prefix_reoptimization: bool = False
     zero_heuristic: bool = False
+    goal_test_on_generation: bool = False
     precompute_k_step_table: bool = False
     run_shortening: bool = True
     min_run_length: int = 4
@@ -139,7 +148,7 @@ class SearchOptions:
 
 
 class _Node:
-    __slots__ = ("edge_values", "g", "points", "tag", "walk")
+    __slots__ = ("edge_values", "g", "goal_tested", "points", "tag", "walk")
 
     def __init__(self, walk, points, edge_values, g, tag):
         self.walk = walk
@@ -147,6 +156,7 @@ class _Node:
         self.edge_values = edge_values
         self.g = g
         self.tag = tag
+        self.goal_tested = False  # its target candidate was solved when it was created
 
     @property
     def vertex(self) -> str:
@@ -393,6 +403,8 @@ class WalkPlanner:
         prefix = node.walk[:-1]
         start = len(node.walk)
         out = self._k_walks(node.vertex, lambda seq: self.allowed(prefix + seq, start))
+        if node.goal_tested:
+            out = [w for w in out if w != (node.vertex, self.target)]
         if self._table is not None:
             c = node.vertex
             ok = self._table.get(c, frozenset())
@@ -458,7 +470,51 @@ class WalkPlanner:
                 g = node.g + float(costs[0])
             child = _Node((*node.walk, c[1]), points, values, g, c)
             children.append((r.objective, child))
+        if opts.goal_test_on_generation:
+            children += self._goal_tests(run, node, [ch for _, ch in children], x_source)
         return children
+
+    def _goal_tests(self, run: _Run, node: _Node, children: list, x_source):
+        """Target nodes one edge past each child adjacent to the target (scored like children).
+
+        Each returned score is relative to ``node`` in the same way as the children's: the full
+        cost from the source with prefix re-optimization, else the cost from ``node``'s point.
+        """
+        opts = self.options
+        tested, tasks = [], []
+        F = run.factors.get(self.target) if run.factors else None
+        for child in children:
+            v = child.vertex
+            if v == self.target or self.target not in self.gcs.successors(v):
+                continue
+            walk = (*child.walk, self.target)
+            if not self.allowed(walk, len(child.walk)):
+                continue
+            child.goal_tested = True
+            tested.append(child)
+            if opts.prefix_reoptimization:
+                tasks.append((walk, x_source, F, opts.candidate_settings))
+            else:
+                tasks.append(((v, self.target), child.points[-1], F, opts.candidate_settings))
+        out = []
+        for child, task, r in zip(tested, tasks, run.batch(tasks)):
+            if r.status not in Status.OK:
+                continue
+            prog = self._cache_program(task[0], run, task[2])
+            costs = prog.step_costs_at(r.x)
+            if opts.prefix_reoptimization:
+                points = tuple(r.x[i] for i in prog.iy)
+                values = tuple(r.x[i] for i in prog.iu)
+                g = float(costs.sum())
+                score = r.objective
+            else:
+                points = (*child.points, r.x[prog.iy[1]])
+                values = (*child.edge_values, r.x[prog.iu[0]])
+                g = child.g + float(costs[0])
+                score = (child.g - node.g) + r.objective
+            tag = (child.vertex, self.target)
+            out.append((score, _Node((*child.walk, self.target), points, values, g, tag)))
+        return out
 
     def _cache_program(self, walk, run, F):
         from .restriction import compile_walk
