@@ -283,3 +283,27 @@ def test_run_trial_fallback_adds_up_both_searches(ctg):
     assert rec2["success"] and rec2["verified"]
     assert rec2["cost"] >= 10.95 - 1e-6
     assert rec2["expansions"] > rec["expansions"] and rec2["num_solves"] > rec["num_solves"]
+
+
+@needs_search
+@pytest.mark.slow
+def test_two_flip_random_instance_solved_with_default_settings(ctg):
+    # random_instances(100, 0)[49] needs objects 1 and 2 flipped; with the library's budget of
+    # 1000 expansions and no goal test the A*-like search ran out of expansions on it
+    from gcswalk.verify import verify_walk
+
+    inst = sc.random_instances(50, 0)[49]
+    w = np.array(inst.w)
+    assert 2 * w.sum() > inst.target[1] - inst.target[0]  # does not fit unflipped
+    opts = sc.search_options()
+    assert opts.goal_test_on_generation and opts.max_expansions == 5000
+    rec = sc.run_trial(inst, ctg, opts, return_result=True)
+    res = rec.pop("result")
+    assert rec["status"] == Status.SOLVED and rec["success"], rec["status"]
+    assert verify_walk(sc.skill_chaining_graph(), res, tol=1e-6,
+                       x_source=inst.initial_state()).ok
+    chk = sc.check_final_arrangement(inst, res)
+    assert chk["in_target"] and chk["no_overlap"] and chk["sizes_consistent"]
+    flipped = [i for i in range(3) if abs(chk["w"][i] - inst.w[i]) > 1e-6]
+    assert len(flipped) >= 2 and 2 * np.sum(chk["w"]) <= inst.target[1] - inst.target[0] + 1e-6
+    assert rec["expansions"] < opts.max_expansions

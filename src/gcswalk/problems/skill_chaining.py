@@ -722,12 +722,31 @@ def search_options(**overrides: Any):
     re-optimization, the :data:`PROHIBITED` sub-sequences and general cycle elimination on
     (``cycle_elimination=False`` is the authors' setting).  ``overrides`` replace single fields
     (e.g. ``zero_heuristic=True`` for the ablation, ``backtracking_limit=4`` for the sweep).
+
+    Two settings are ours (problems.md does not fix them):
+
+    * ``goal_test_on_generation=True``.  The synthesized bound is nearly flat here: along a
+      solved walk ``J`` falls only from about 8 to 5 while the walk costs 12-30, and next to the
+      target it is about 5 (the surrogate target-edge cost of the synthesis) although the
+      search's target edge costs 0.  So the node one step before the target scores about 5
+      above the walk's true cost, and without the goal test every node scoring below it is
+      expanded before the target is even tried.  Pushing the target node when its parent is
+      created halved the expansions (e.g. 1209 -> 576 on ``random_instances(100, 0)[15]``,
+      same walk and cost), at the price of sometimes accepting a slightly dearer walk.
+    * ``max_expansions=5000`` and ``time_limit=300`` (Table 1's 5-minute limit) instead of the
+      library's 1000.  Random instances that need two or three flips need walks of 12-16
+      edges, and with a flat bound the search is close to uniform-cost over vertex sequences:
+      15 of the first 100 random instances ran out of 1000 expansions (exhausting a budget is
+      not a wrong pruning: with the budget raised they solve, needing up to about 1900).
+      Raising the backtracking limit (the 2/4/6 sweep) did not help them.
     """
     from ..search import SearchOptions
 
     kw: dict[str, Any] = {"driver": "astar", "lookahead": 1, "backtracking_limit": 2,
                           "subpath_expansion_limit": 3, "prefix_reoptimization": True,
-                          "prohibited_subsequences": PROHIBITED, "cycle_elimination": True}
+                          "prohibited_subsequences": PROHIBITED, "cycle_elimination": True,
+                          "goal_test_on_generation": True, "max_expansions": 5000,
+                          "time_limit": 300.0}
     kw.update(overrides)
     return SearchOptions(**kw)
 
@@ -739,10 +758,11 @@ def _num(x) -> float | None:
 def fallback_options(**overrides: Any):
     """Settings of the optional fallback search: :func:`search_options` with the greedy driver.
 
-    The A*-like search of problems.md section 4.6 exhausts its expansion budget on some random
-    instances that need two or three flips; the greedy driver (k = 1, sub-path expansion limit
-    3) found a walk on every such instance we tried, at a higher cost.  Not part of the
-    authors' setup: :func:`run_trial` uses it only when asked and reports it.
+    A safety net for the A*-like search of problems.md section 4.6, which with the library's
+    budget of 1000 expansions ran out on some random instances needing two or three flips (the
+    default budget of :func:`search_options` is now 5000); the greedy driver (k = 1, sub-path
+    expansion limit 3) finds walks faster but dearer.  Not part of the authors' setup:
+    :func:`run_trial` uses it only when asked and reports it.
     """
     return search_options(**{"driver": "greedy", **overrides})
 
