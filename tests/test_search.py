@@ -286,3 +286,17 @@ def test_goal_test_does_not_solve_a_target_candidate_twice():
         assert ref.stats.backtracks == 0 and r.stats.backtracks == 1
         assert (r.num_solves - r.stats.postprocess_solves
                 == ref.num_solves - ref.stats.postprocess_solves == 2)
+
+
+def test_allowed_matches_a_brute_force_check_of_prohibited_lists(ex1):
+    g, _ = ex1
+    subs = (("a", "a", "a"), ("b", "c"), ("a",), ("c", "b", "t"), ("s", "a", "b", "c"))
+    planner = WalkPlanner(g, "t", options=SearchOptions(prohibited_subsequences=subs))
+    rng = np.random.default_rng(0)
+    names = ["s", "a", "b", "c", "t"]
+    for _ in range(2000):
+        walk = tuple(names[i] for i in rng.integers(0, 5, rng.integers(1, 9)))
+        start = int(rng.integers(0, len(walk) + 1))
+        want = not any(walk[e - len(p) + 1:e + 1] == p for p in subs
+                       for e in range(max(start, len(p) - 1), len(walk)))
+        assert planner.allowed(walk, start) == want

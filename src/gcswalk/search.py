@@ -243,6 +243,10 @@ class WalkPlanner:
         self._executor: Executor = make_executor(gcs, self.options.parallel,
                                                  self.options.n_workers, self._cache)
         self._factor_cache: dict = {}
+        # prohibited vertex lists indexed by their last vertex (allowed() runs per candidate)
+        self._prohibited_by_last: dict[str, list[tuple[str, ...]]] = {}
+        for sub in self.options.prohibited_subsequences:
+            self._prohibited_by_last.setdefault(sub[-1], []).append(sub)
         self._table: dict[str, frozenset] | None = None
         self.table_build_s = 0.0
         self.table_solves = 0
@@ -371,10 +375,13 @@ class WalkPlanner:
                 counts[v] = counts.get(v, 0) + 1
                 if counts[v] > opts.max_visits_per_vertex:
                     return False
-        for sub in opts.prohibited_subsequences:
-            m = len(sub)
-            for end in range(max(start, m - 1), len(walk)):
-                if tuple(walk[end - m + 1 : end + 1]) == sub:
+        by_last = self._prohibited_by_last
+        if not by_last:
+            return True
+        for end in range(start, len(walk)):
+            for sub in by_last.get(walk[end], ()):
+                m = len(sub)
+                if end >= m - 1 and tuple(walk[end - m + 1 : end + 1]) == sub:
                     return False
         return True
 
