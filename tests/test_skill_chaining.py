@@ -307,3 +307,28 @@ def test_two_flip_random_instance_solved_with_default_settings(ctg):
     flipped = [i for i in range(3) if abs(chk["w"][i] - inst.w[i]) > 1e-6]
     assert len(flipped) >= 2 and 2 * np.sum(chk["w"]) <= inst.target[1] - inst.target[0] + 1e-6
     assert rec["expansions"] < opts.max_expansions
+
+
+@needs_search
+def test_infeasible_subsequences_are_exactly_infeasible(gcs):
+    from gcswalk._conic import CANDIDATE_SETTINGS
+    from gcswalk.restriction import compile_walk
+
+    def feasible(walk):
+        prog, _ = compile_walk(gcs, walk, free_source=True)
+        return prog.solve(None, None, None, CANDIDATE_SETTINGS).status in Status.OK
+
+    bad = set(sc.INFEASIBLE)
+    assert len(bad) == len(sc.INFEASIBLE) == 234 and not bad & set(sc.PROHIBITED)
+    for walk in sc.INFEASIBLE:
+        assert not feasible(walk), walk
+    # the complement: every other (arm, flip or move, arm) triple has a feasible point
+    for s, s2 in itertools.product(sc.ORDERS, repeat=2):
+        for i in range(3):
+            mid = [f"flip left {i}", f"flip right {i}", f"move {i}"]
+            for m in mid:
+                walk = (f"move arm {s}", m, f"move arm {s2}")
+                if walk not in bad:
+                    assert feasible(walk), walk
+    opts = sc.search_options()
+    assert set(opts.prohibited_subsequences) == bad | set(sc.PROHIBITED)

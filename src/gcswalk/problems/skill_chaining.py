@@ -51,6 +51,7 @@ from ..sets import Box, HPolytope
 __all__ = [
     "ARM_HALF_WIDTH",
     "FIG7",
+    "INFEASIBLE",
     "ORDERS",
     "PROHIBITED",
     "SIMPLE_FLIP_ONE",
@@ -66,6 +67,7 @@ __all__ = [
     "default_cache_path",
     "fallback_options",
     "final_arrangement",
+    "infeasible_subsequences",
     "instance_by_name",
     "layered_spp_baseline",
     "plot_solution",
@@ -403,6 +405,39 @@ def prohibited_subsequences() -> tuple[tuple[str, ...], ...]:
 PROHIBITED: tuple[tuple[str, ...], ...] = prohibited_subsequences()
 
 
+def _keeps_order(before: str, after: str, i: int) -> bool:
+    """True when the orders agree on the objects other than ``i``."""
+    drop = str(i)
+    return before.replace(drop, "") == after.replace(drop, "")
+
+
+def infeasible_subsequences() -> tuple[tuple[str, ...], ...]:
+    """Vertex lists that no walk can traverse (ours, not the authors'; a pure speed-up).
+
+    * ``(move arm σ, flip d i, move arm σ')`` with ``σ' != σ``: a flip puts the object in the
+      gap right next to its old edge, so it cannot pass another object and the order is kept.
+    * ``(move arm σ, move i, move arm σ')`` where ``σ'`` changes the order of the two objects
+      other than ``i``: only object ``i`` moves.
+
+    Every walk containing one has an empty restriction (tested), so skipping them without a
+    solve never changes the result; 180 + 54 = 234 lists.
+    """
+    out: list[tuple[str, ...]] = []
+    for s in ORDERS:
+        for s2 in ORDERS:
+            for i in range(3):
+                if s2 != s:
+                    for d in ("left", "right"):
+                        out.append((arm_name(s), flip_name(d, i), arm_name(s2)))
+                if not _keeps_order(s, s2, i):
+                    out.append((arm_name(s), move_name(i), arm_name(s2)))
+    return tuple(out)
+
+
+#: :func:`infeasible_subsequences` as a constant.
+INFEASIBLE: tuple[tuple[str, ...], ...] = infeasible_subsequences()
+
+
 # ---------------------------------------------------------------------------------- instances
 @dataclass(frozen=True)
 class Instance:
@@ -723,6 +758,10 @@ def search_options(**overrides: Any):
     (``cycle_elimination=False`` is the authors' setting).  ``overrides`` replace single fields
     (e.g. ``zero_heuristic=True`` for the ablation, ``backtracking_limit=4`` for the sweep).
 
+    The prohibited lists also hold the :data:`INFEASIBLE` ones (walks with no feasible point,
+    so the answer is unchanged): without them about 60% of the candidate programs were
+    infeasible, most of them order changes after a flip or a pick-and-place.
+
     Two settings are ours (problems.md does not fix them):
 
     * ``goal_test_on_generation=True``.  The synthesized bound is nearly flat here: along a
@@ -744,7 +783,8 @@ def search_options(**overrides: Any):
 
     kw: dict[str, Any] = {"driver": "astar", "lookahead": 1, "backtracking_limit": 2,
                           "subpath_expansion_limit": 3, "prefix_reoptimization": True,
-                          "prohibited_subsequences": PROHIBITED, "cycle_elimination": True,
+                          "prohibited_subsequences": PROHIBITED + INFEASIBLE,
+                          "cycle_elimination": True,
                           "goal_test_on_generation": True, "max_expansions": 5000,
                           "time_limit": 300.0}
     kw.update(overrides)
