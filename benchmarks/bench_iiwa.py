@@ -131,6 +131,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Command-line entry point."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--trials", type=int, default=99, help="queries (default all 99)")
+    ap.add_argument("--every", type=int, default=1,
+                    help="use every k-th generated query (e.g. 3: 33 queries over all shelves)")
     ap.add_argument("--seed", type=int, default=0, help="seed of the query generator")
     ap.add_argument("--cache", default=None, help="load/save the cost-to-go here (.npz)")
     ap.add_argument("--lookahead", type=int, default=iiwa.LOOKAHEAD)
@@ -140,6 +142,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--dt", type=float, default=0.25,
                     help="visit duration (0.125 with --no-retime: the paper's literal variant; "
                          "needs its own synthesis)")
+    ap.add_argument("--potentials", choices=("relative", "full"), default=iiwa.POTENTIALS,
+                    help="potential family of the synthesis (a cache holds one: use one file each)")
     ap.add_argument("--time-limit", type=float, default=300.0, help="per query (s)")
     ap.add_argument("--spp-trials", type=int, default=0, help="SPP + TOPP queries (0 to skip)")
     ap.add_argument("--spp-time-limit", type=float, default=60.0)
@@ -147,14 +151,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("-v", "--verbose", action="store_true")
     args = ap.parse_args(argv)
 
-    queries = iiwa.make_iiwa_queries(args.seed)[: args.trials]
+    queries = iiwa.make_iiwa_queries(args.seed)[:: max(1, args.every)][: args.trials]
     if args.dt == 0.25:
         mg = iiwa.iiwa_graph(contain_control_points=args.control_points)
     else:
         mg = iiwa.build_iiwa_graph(contain_control_points=args.control_points, dt=args.dt)
     t0 = time.perf_counter()
-    ctg = iiwa.synthesize(mg, cache_path=args.cache)
+    ctg = iiwa.synthesize(mg, cache_path=args.cache, potentials=args.potentials)
     synth_wall = time.perf_counter() - t0
+    sz = getattr(ctg, "sizes", None)
     report: dict[str, Any] = {
         "problem": "iiwa",
         "graph": {"vertices": len(mg.gcs.vertices), "edges": len(mg.gcs.edges)},
@@ -162,7 +167,14 @@ def main(argv: Sequence[str] | None = None) -> int:
                       "build_s": getattr(ctg, "build_time", None),
                       "solve_s": getattr(ctg, "solve_time", None),
                       "status": getattr(ctg, "status", None),
-                      "certified": bool(getattr(ctg, "certified", False))},
+                      "certified": bool(getattr(ctg, "certified", False)),
+                      "potentials": args.potentials,
+                      "sizes": None if sz is None else {
+                          "psd_blocks": sz.num_psd_blocks,
+                          "psd_block_dims": sorted(set(sz.psd_block_dims)),
+                          "multipliers": sz.num_scalar_multipliers,
+                          "variables": sz.num_variables, "rows": sz.num_rows},
+                      "message": getattr(ctg, "message", "")},
         "paper": PAPER,
         "runs": {},
     }
@@ -190,6 +202,11 @@ def main(argv: Sequence[str] | None = None) -> int:
           f"{len(queries)} queries (seed {args.seed})")
     print(f"synthesis: {synth}, wall incl. loading {s['wall_s']:.1f} s, status {s['status']}, "
           f"certified={s['certified']}  [paper 45 s]")
+    if s["sizes"] is not None:
+        z = s["sizes"]
+        print(f"SDP ({args.potentials} potentials): {z['psd_blocks']} PSD blocks of sizes "
+              f"{z['psd_block_dims']}, {z['multipliers']} multipliers, {z['variables']} "
+              f"variables, {z['rows']} rows")
     print(f"{'run':<10} {'success':>8} {'wall s med (p90)':>18} {'sim16 s':>14} "
           f"{'duration s':>14} {'solves':>12}")
     for name, run in report["runs"].items():

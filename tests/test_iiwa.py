@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gcswalk import solve_restriction
+from gcswalk import GCSModelError, solve_restriction
 from gcswalk.motion import check_motion_limits, control_point_matrices, retime_walk
 from gcswalk.problems.iiwa import (
     ACCELERATION_LIMITS,
@@ -183,3 +183,27 @@ def test_query_end_to_end_on_a_sub_problem(tmp_path):
     assert np.allclose(res.trajectory[-1][:7], q_t, atol=1e-6)
     assert rec["duration"] == pytest.approx(mg.duration(res))
     assert 0.5 <= rec["duration"] <= 2.5 and rec["num_solves"] > 0
+
+
+@pytest.mark.slow
+def test_relative_potentials_on_a_sub_problem():
+    """The default ``potentials="relative"`` family: ``J_v`` depends on ``q - q_t`` and ``q̇``
+    only, the self-loop null direction is removed exactly (no regularization, no shrink), and
+    the LMIs are 22 instead of 29; the full family stays available."""
+    from gcswalk.problems.iiwa import build_iiwa_graph, relative_basis, synthesize
+
+    mg = build_iiwa_graph(region_names=("ARB", "RB"))
+    B = relative_basis(mg)
+    assert set(B) == {"ARB", "RB"} and B["ARB"].shape == (15, 22)
+    rel = synthesize(mg)
+    assert rel.regularization_shrink == 1.0 and rel.options.reduce_null_directions
+    assert max(rel.sizes.psd_block_dims) == 22 and 15 in rel.sizes.psd_block_dims
+    P = rel.potentials["ARB"]
+    shift = np.concatenate([[0.0], np.full(7, 0.3), np.zeros(7), np.full(7, 0.3)])
+    x = np.concatenate([[1.0], iiwa_regions()["ARB"].chebyshev_center()[0], np.zeros(7),
+                        make_iiwa_queries(0)[0].q_t])
+    assert (x + shift) @ P @ (x + shift) == pytest.approx(x @ P @ x, rel=1e-9, abs=1e-9)
+    full = synthesize(mg, potentials="full")
+    assert max(full.sizes.psd_block_dims) == 29 and full.regularization_shrink < 1.0
+    with pytest.raises(GCSModelError):
+        synthesize(mg, potentials="nope")

@@ -13,6 +13,11 @@ only, so every knot carries a constant copy of ``q_t`` (``x = (q, q̇, q_t)``, 2
 surrogate is an ordinary edge cost.  A potential over ``[1; x]`` is then exactly the regime-A
 potential ``J_v(q, q̇, q_t)`` (22 × 22, the sizes of §3.4); it is synthesized in regime C with a
 zero terminal cost, the push-up moments being uniform over ``R_v ×`` velocity box ``× RB``.
+By default the potentials are restricted to ``J_v = J̃_v(q - q_t, q̇)`` (``potentials="relative"``,
+15 × 15, :func:`relative_basis`), which is what the self-loops force anyway up to goal-dependent
+offsets; the self-loop's zero direction is then removed from every certificate exactly, so the
+SDP needs no regularization and its LMIs are 22 × 22 instead of 29 × 29 (``potentials="full"``
+keeps the 22 × 22 potentials with regularization 1e-4).
 ``goal_in_state=False`` gives the literal regime-A graph (14-D knots, target vertex ``RB``);
 its surrogate can then only use a fixed point (the Chebyshev centre of ``RB``), which puts the
 minimum of every potential at that point instead of at the query's target -- the search then
@@ -52,6 +57,7 @@ __all__ = [
     "JERK_LIMITS",
     "LOOKAHEAD",
     "POSITION_LIMITS",
+    "POTENTIALS",
     "REGION_NAMES",
     "SDP_REGULARIZATION",
     "SDP_TOLERANCES",
@@ -69,6 +75,7 @@ __all__ = [
     "make_planner",
     "plot_iiwa_result",
     "push_up",
+    "relative_basis",
     "run_demo",
     "run_trial",
     "search_options",
@@ -324,22 +331,28 @@ SDP_TOLERANCES = _sdp_tolerances()
 #: feasibility; the potentials are then shrunk by a factor close to 1 (reported by costtogo).
 SDP_REGULARIZATION = 1e-4
 
-def synthesis_options(motion: MotionGraph | None = None, **overrides: Any):
+def synthesis_options(motion: MotionGraph | None = None, potentials: str = "full",
+                      **overrides: Any):
     """The synthesis settings of §3.6 as a ``SynthesisOptions``.
 
     Goal-conditioned potentials (regime A; with the goal in the state this is regime C over
     the augmented knot), no S-procedure products, PSD quadratic potentials, polytope moments by
     hit-and-run sampling (20,000 samples, seed 0), Clarabel's supernodal ``faer`` LDL (about
-    25 times faster per iteration than ``qdldl`` on this SDP), :data:`SDP_TOLERANCES` and
-    :data:`SDP_REGULARIZATION`.
+    25 times faster per iteration than ``qdldl`` on this SDP) and :data:`SDP_TOLERANCES`.
+    ``potentials="full"``: :data:`SDP_REGULARIZATION`; ``"relative"`` (the family of
+    :func:`relative_basis`): no regularization but ``reduce_null_directions``, which removes
+    the self-loop's zero direction (moving ``q`` and the goal copy together) from every
+    certificate exactly, so that the SDP is strictly feasible without a regularizer.
     """
     from ..costtogo import SynthesisOptions
 
     mg = iiwa_graph() if motion is None else motion
+    relative = potentials == "relative" and mg.goal_in_state
     kw: dict[str, Any] = {"goal_conditioned": not mg.goal_in_state, "products": "none",
                           "potential_type": "psd", "moments": "sampling",
                           "linear_solver": "faer", "settings": SDP_TOLERANCES,
-                          "regularization": SDP_REGULARIZATION}
+                          "regularization": 0.0 if relative else SDP_REGULARIZATION,
+                          "reduce_null_directions": relative}
     kw.update(overrides)
     return SynthesisOptions(**kw)
 
@@ -385,18 +398,52 @@ def terminal_matrix(motion: MotionGraph | None = None) -> np.ndarray | None:
     return np.zeros((k, k))
 
 
-def synthesize(motion: MotionGraph | None = None, *, cache_path=None, **overrides: Any):
+def relative_basis(motion: MotionGraph | None = None) -> dict[str, np.ndarray] | None:
+    """Potential bases ``[1; q - q_t; q̇(; q̈)]`` of every region vertex (goal in the state).
+
+    The restricted family ``J_v(q, q̇, q_t) = J̃_v(q - q_t, q̇)`` (a 15 × 15 PSD matrix instead of
+    22 × 22 for the acceleration variant).  Why little is lost: on a self-loop, shifting ``q``
+    and the goal copy together at rest leaves every cost unchanged, so without regularization
+    the self-loop certificate forces the Hessian of ``J_v`` to have no cross terms between
+    ``(q - q_t, q̇)`` and ``q_t``: ``J_v = J̃_v(q - q_t, q̇) + K_v(q_t)``.  The restriction only
+    drops the goal-dependent offsets ``K_v`` (their constants stay).  Every edge condition is
+    still enforced, so the result is a valid (here: surrogate, uncertified) relaxed-Bellman
+    solution.  ``None`` without the goal in the state.
+    """
+    mg = iiwa_graph() if motion is None else motion
+    if not mg.goal_in_state:
+        return None
+    n, sd = mg.spec.n, mg.spec.state_dim
+    B = np.zeros((1 + sd, 1 + sd + n))
+    B[0, 0] = 1.0
+    B[1:, 1 : 1 + sd] = np.eye(sd)
+    B[1 : 1 + n, 1 + sd :] = -np.eye(n)
+    return {name: B.copy() for name in mg.regions}
+
+
+#: Default potential family of :func:`synthesize`: ``"relative"`` (see :func:`relative_basis`)
+#: or ``"full"`` (every PSD quadratic over ``[1; q; q̇; q_t]``).
+POTENTIALS = "relative"
+
+
+def synthesize(motion: MotionGraph | None = None, *, cache_path=None,
+               potentials: str = POTENTIALS, **overrides: Any):
     """Synthesize (or load) the goal-conditioned cost-to-go toward ``RB`` (§3.6).
 
     Parameters
     ----------
     motion : MotionGraph, optional
         Default :func:`iiwa_graph`.
+    potentials : {"relative", "full"}
+        ``"relative"`` (default): ``J_v = J̃_v(q - q_t, q̇)`` (:func:`relative_basis`; a smaller
+        SDP); ``"full"``: PSD quadratics over ``[1; q; q̇; q_t]`` (22 × 22).  Only with the goal
+        in the state; the literal regime-A graph always uses the full family.
     cache_path : str or path-like, optional
         Load the potentials from this ``.npz`` (+ JSON) file if it exists and matches the
         graph's fingerprint; otherwise synthesize and save them there.
     **overrides
-        Passed to :func:`synthesis_options`.
+        Passed to :func:`synthesis_options`.  A cache is matched to the graph only (not to
+        ``potentials`` or the options): use one file per formulation.
 
     Returns
     -------
@@ -409,14 +456,17 @@ def synthesize(motion: MotionGraph | None = None, *, cache_path=None, **override
     from ..errors import FingerprintMismatchError
 
     mg = iiwa_graph() if motion is None else motion
+    if potentials not in ("relative", "full"):
+        raise GCSModelError(f"potentials must be 'relative' or 'full', got {potentials!r}")
     if cache_path is not None and Path(cache_path).exists():
         try:
             return CostToGo.load(cache_path, mg.gcs)
         except (FingerprintMismatchError, OSError, ValueError, KeyError):
             pass  # stale or unreadable cache: synthesize again
+    basis = relative_basis(mg) if potentials == "relative" else None
     ctg = _psd_projected(synthesize_cost_to_go(
         mg.gcs, mg.target, push_up=push_up(mg), terminal=terminal_matrix(mg),
-        options=synthesis_options(mg, **overrides)))
+        options=synthesis_options(mg, potentials, **overrides), potential_basis=basis))
     if cache_path is not None:
         ctg.save(cache_path)
     return ctg
