@@ -72,9 +72,10 @@ def run_queries(instances, ctg, options, label: str, *, shared_graph: bool = Fal
     """Run :func:`gcswalk.problems.skill_chaining.run_trial` on every instance.
 
     Without ``shared_graph`` every query gets a freshly built (identical) graph, so the search's
-    per-graph cache of compiled programs starts cold and is freed after the query: that cache is
-    unbounded (a 1000-expansion query holds ~4 GB) and shared across queries it exhausted 24 GB
-    within 42 queries.  Building the graph is outside the query's timing.
+    per-graph cache of compiled programs starts cold and is freed after the query (each query is
+    timed cold).  With prefix re-optimization almost every candidate is a new vertex sequence,
+    so sharing gains little; the cache keeps at most 1024 programs (about 1 MB each here).
+    Building the graph is outside the query's timing.
     """
     out = []
     for k, inst in enumerate(instances):
@@ -136,8 +137,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--spp-time-limit", type=float, default=60.0, help="per SPP query (s)")
     ap.add_argument("--spp-layers", type=int, default=sc.SPP_LAYERS)
     ap.add_argument("--shared-graph", action="store_true",
-                    help="reuse one graph (and the search's program cache) across queries; "
-                         "the cache is unbounded, watch the memory")
+                    help="reuse one graph (and the search's bounded program cache) across "
+                         "queries")
     ap.add_argument("--json", default=None, help="write all records and summaries here")
     ap.add_argument("-v", "--verbose", action="store_true")
     args = ap.parse_args(argv)

@@ -143,7 +143,7 @@ def test_random_generator_deterministic_and_feasible(gcs):
     assert a == b and len(a) == 100
     assert a[:5] != c
     for inst in a:
-        assert inst.is_feasible(gcs)
+        assert inst.is_feasible(gcs) and inst.objects_reachable()
         assert gcs.vertex(inst.source_vertex()).set.contains(inst.initial_state())
         w, h = np.array(inst.w), np.array(inst.h)
         assert np.all((w >= 0.4) & (w <= 1.3) & (h >= 0.4) & (h <= 1.3))
@@ -153,6 +153,33 @@ def test_random_generator_deterministic_and_feasible(gcs):
     # flips are sometimes needed, sometimes not
     need = [2 * sum(i.w) > i.target[1] - i.target[0] for i in a]
     assert 0 < sum(need) < 100
+
+
+#: The draw that guard 6 of the generator now rejects (it was random_instances(100, 0)[68]).
+_FROZEN = sc.Instance(
+    w=(0.8428705887848043, 0.42745863774114484, 0.7652384231839304),
+    h=(0.8424182100143441, 1.1706767035024508, 1.0097910923274938),
+    target=(1.0484041423130472, 5.3598644326647555),
+    x=(3.9517247639668716, 0.49227818117638916, 8.495165894215633), p=8.067714079574216,
+)
+
+
+def test_an_object_out_of_the_arms_reach_never_moves(gcs):
+    inst = _FROZEN
+    assert inst.is_feasible(gcs) and not inst.objects_reachable()
+    assert inst.x[1] + inst.w[1] < inst.target[0]  # object 1 is not in the target
+    s, a = inst.source_vertex(), "move arm 102"
+    assert s == "source 102"
+    # the first step that touches object 1 is infeasible whatever came before: pick, flips
+    for skill in ("move 1", "flip left 1", "flip right 1"):
+        assert sc.solve_fixed_walk(inst, (s, a, skill), gcs).status == Status.INFEASIBLE
+    # a move of another object first does not help either: object 1 keeps its place
+    walk = (s, a, "move 0", a, "move 1")
+    assert sc.solve_fixed_walk(inst, walk, gcs).status == Status.INFEASIBLE
+    assert sc.solve_fixed_walk(inst, (s, a, "move 0", a), gcs).success
+    a100 = sc.random_instances(100, seed=0)
+    assert all(i.x != inst.x for i in a100)
+    assert a100[68].name == "random-0-68" and a100[68].objects_reachable()
 
 
 def test_instance_lookup():

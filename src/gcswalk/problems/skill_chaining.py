@@ -500,6 +500,17 @@ class Instance:
         tb, tu = self.target
         return 2.0 * sum(min(a, b) for a, b in zip(self.w, self.h)) <= tu - tb + tol
 
+    def objects_reachable(self, tol: float = 1e-9) -> bool:
+        """True when the arm can act on every object: each centre lies in ``[0.5, 9.5]``.
+
+        An object whose centre is outside the arm's range can be neither picked (the cup must
+        be at its centre) nor flipped (a flip grasps a top corner, and the rotated object's far
+        corner, where the arm ends, would leave ``[0.5, 9.5]`` or the workspace), so it never
+        moves.
+        """
+        x = np.array(self.x)
+        return bool(np.all(x >= _P_LO - tol) and np.all(x <= _P_HI + tol))
+
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready description."""
         return {"name": self.name, "w": list(self.w), "h": list(self.h),
@@ -534,7 +545,13 @@ def random_instances(n: int = 100, seed: int = 0) -> list[Instance]:
        ``t_b ~ U[0, 10 - L]``, ``t_u = t_b + L``;
     3. ``x_i ~ U[w_i, 10 - w_i]``, all three redrawn until no two objects overlap;
     4. ``p ~ U[0.5, 9.5]``;
-    5. reject if ``2 sum min(w_i, h_i) > L`` (a guard).
+    5. reject if ``2 sum min(w_i, h_i) > L`` (a guard);
+    6. reject if an object's centre is out of the arm's reach ``[0.5, 9.5]``
+       (:meth:`Instance.objects_reachable`).  Ours, not in problems.md: such an object can never
+       move, so unless it already lies in the target the query has no solution.  Seed 0 drew
+       one (instance 68 had object 1, half-width 0.43, at 0.49 next to a target starting at
+       1.05; the search can only exhaust its budget on it); like guard 5 the rejected draw is
+       skipped, so the instances before it are unchanged and the later ones move up by one.
 
     Parameters
     ----------
@@ -568,6 +585,8 @@ def random_instances(n: int = 100, seed: int = 0) -> list[Instance]:
             continue
         inst = Instance(tuple(w), tuple(h), (tb, tb + L), tuple(x), p,
                         name=f"random-{seed}-{len(out)}")
+        if not inst.objects_reachable():  # guard of step 6
+            continue
         if not inst.is_feasible(g):  # pragma: no cover - cannot trigger with these ranges
             raise AssertionError(f"generated an infeasible instance {inst}")
         out.append(inst)
