@@ -653,18 +653,27 @@ def product_pairs(side: np.ndarray, mode: str) -> tuple[np.ndarray, np.ndarray]:
 
 
 def null_directions(mats: list[np.ndarray], m: int, tol: float = 1e-10):
-    """Orthonormal bases ``(T_K, T_N)`` of ``R^m`` with ``M T_N = 0`` for every ``M`` in ``mats``.
+    """Bases ``(T_K, T_N)`` of ``R^m`` with ``M T_N = 0`` for every ``M`` in ``mats``.
 
-    ``T_N`` spans the common null space of the stacked matrices (relative tolerance ``tol`` on
-    the singular values), ``T_K`` its orthogonal complement.
+    ``T_N`` (orthonormal) spans the common null space of the stacked matrices (relative
+    tolerance ``tol`` on the singular values); ``T_K`` holds unit coordinate vectors that
+    complete it to a basis of ``R^m`` (chosen by pivoted QR of ``T_N^T``), so that reduced
+    certificate rows stay as sparse as the original ones.
     """
+    from scipy.linalg import qr
+
     S = np.vstack([M.reshape(-1, m) for M in mats]) if mats else np.zeros((0, m))
     if S.shape[0] == 0:
         return np.zeros((m, 0)), np.eye(m)
     _, sv, Vt = np.linalg.svd(S, full_matrices=True)
     scale = max(1.0, float(sv[0]) if sv.size else 0.0)
     rank = int(np.sum(sv > tol * scale))
-    return Vt[:rank].T, Vt[rank:].T
+    TN = Vt[rank:].T
+    if TN.shape[1] == 0:
+        return np.eye(m), TN
+    _, _, piv = qr(TN.T, pivoting=True, mode="economic")
+    keep = np.sort(piv[TN.shape[1]:])
+    return np.eye(m)[:, keep], TN
 
 
 def certificate_block(
@@ -686,8 +695,10 @@ def certificate_block(
         Remove the directions ``t`` of ``z`` in which no quadratic part of the certificate can
         be nonzero (``t`` in the null space of the quadratic parts of the constant residual,
         of every potential map and of every quadratic row; only without products).  For a
-        PSD matrix with ``M_tt = 0`` also ``M_0t = 0``, so the LMI shrinks to the complement
-        and each removed direction becomes one linear equality on the multipliers (exact).
+        PSD matrix with ``M_tt = 0`` also ``M_0t = 0``, and with ``z = T_K y + T_N w`` the
+        quadratic form only depends on ``y``; so the LMI shrinks to the coordinates ``y``
+        (a complement made of coordinate axes, :func:`null_directions`) and each removed
+        direction becomes one linear equality on the multipliers (exact).
         ``lift.lmi_dim`` records the size of the LMI actually added.
     """
     original = lift
