@@ -725,9 +725,12 @@ def spp_trial(
     Returns
     -------
     dict
-        ``figure, status, success, cost, wall_s, solver_s, num_edges, walk, contact_ok``.
+        ``figure, status, success, cost, wall_s, solver_s, num_edges, walk, contact_ok,
+        verified``; ``success`` needs the independent verifier to accept the walk (every set,
+        edge constraint and the recomputed cost).
     """
     from ..baselines.layered_spp import solve_layered_spp
+    from ..verify import verify_walk
 
     g = footstep_graph(figure) if gcs is None else gcs
     x0 = np.asarray(start, dtype=float)
@@ -738,11 +741,15 @@ def spp_trial(
     status = str(getattr(res, "status", "unknown"))
     cost = _num(getattr(res, "cost", None))
     ok = status in ("solved", "solved_inaccurate") and cost is not None
-    contact_ok = None
+    contact_ok = verified = None
     if ok and getattr(res, "trajectory", ()):
-        contact_ok = contact_force_check(
-            WalkResult(status, tuple(res.walk), tuple(res.trajectory), tuple(res.edge_values),
-                       cost=cost)).ok
+        wr = WalkResult(status, tuple(res.walk), tuple(res.trajectory), tuple(res.edge_values),
+                        cost=cost)
+        contact_ok = contact_force_check(wr).ok
+        # the start may move inside the +-1e-4 box, so the source point is not pinned
+        rep = verify_walk(g, wr, tol=1e-6)
+        verified = bool(rep.ok)
+        ok = ok and verified
     return {
         "figure": figure,
         "status": status,
@@ -753,6 +760,7 @@ def spp_trial(
         "num_edges": max(len(getattr(res, "walk", ()) or ()) - 1, 0),
         "walk": list(getattr(res, "walk", ()) or ()),
         "contact_ok": contact_ok,
+        "verified": verified,
         "num_layers": num_layers,
         "time_limit": time_limit,
         "message": str(getattr(res, "message", "")),
