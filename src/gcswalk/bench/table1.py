@@ -594,7 +594,10 @@ def write_reports(out: Path) -> list[Path]:
         "numbers only and is never a wall-clock time.",
         "* **synthesis** — build plus solve time of the cost-to-go SDP, done once per graph.",
         "* **success** — solved within the time limit and accepted by the independent verifier "
-        "(plus the limits check for V-A and the TOPP limits for SPP+TOPP).",
+        "(every set, edge constraint and the recomputed cost), plus the limits check for V-A, "
+        "the final-arrangement check for V-B and the contact-force check for V-C; for "
+        "SPP+TOPP, the GCS solve and TOPP succeeded and the retimed trajectory respects the "
+        "limits.",
         "* **verified** — trials whose result passed the independent check (the verifier for "
         "SWP rows, the limits check for SPP+TOPP; empty for baselines that found nothing).",
         "",
