@@ -794,8 +794,9 @@ def search_options(**overrides: Any):
     * ``max_expansions=5000`` and ``time_limit=300`` (Table 1's 5-minute limit) instead of the
       library's 1000.  Random instances that need two or three flips need walks of 12-16
       edges, and with a flat bound the search is close to uniform-cost over vertex sequences:
-      15 of the first 100 random instances ran out of 1000 expansions (exhausting a budget is
-      not a wrong pruning: with the budget raised they solve, needing up to about 1900).
+      15 of the first 100 random instances ran out of 1000 expansions.  None was a wrong
+      pruning: 14 solve with the budget raised (up to about 2700 expansions with the goal
+      test), and one had no solution at all (see guard 6 of :func:`random_instances`).
       Raising the backtracking limit (the 2/4/6 sweep) did not help them.
     """
     from ..search import SearchOptions
