@@ -98,3 +98,20 @@ def test_paper_numbers_parse_the_table_cells():
     assert table1._paper_numbers("2.83 (N/A)") == (2.83, None)
     assert table1._paper_numbers("timed out") == (None, None)
     assert table1._paper_numbers("61%") == (61.0, None)
+
+
+def test_synthesis_records_from_concurrent_processes_are_all_kept(tmp_path):
+    import multiprocessing
+
+    path = tmp_path / "synthesis.json"
+    ctx = multiprocessing.get_context("fork")
+    procs = [ctx.Process(target=table1._record_synthesis, args=(path, f"p{i}", {"s": float(i)}))
+             for i in range(8)]
+    for p in procs:
+        p.start()
+    for p in procs:
+        p.join()
+    times = json.loads(path.read_text())
+    assert times == {f"p{i}": {"s": float(i)} for i in range(8)}
+    table1._record_synthesis(path, "p3", {"s": -1.0})  # an existing entry is kept
+    assert json.loads(path.read_text())["p3"] == {"s": 3.0}

@@ -166,6 +166,29 @@ def _query_json(problem: str, q) -> Any:
 
 
 # ---------------------------------------------------------------------------------- problems
+def _record_synthesis(path: Path, name: str, entry: dict[str, float]) -> None:
+    """Add ``name``'s synthesis times to ``path`` unless present (safe across processes).
+
+    Several ``gcswalk bench table1`` processes may share one output directory; the file is
+    read, updated and replaced under an exclusive lock so that no entry is lost.
+    """
+    lock = path.with_suffix(".lock")
+    with lock.open("w") as fh:
+        try:
+            import fcntl
+
+            fcntl.flock(fh, fcntl.LOCK_EX)
+        except ImportError:  # pragma: no cover - no fcntl (Windows): single process assumed
+            pass
+        times = json.loads(path.read_text()) if path.exists() else {}
+        if name in times:
+            return
+        times[name] = entry
+        tmp = path.with_suffix(".tmp")
+        tmp.write_text(json.dumps(times, indent=1))
+        os.replace(tmp, path)
+
+
 class _Problem:
     """Lazily built graph, cost-to-go and generated queries of one problem."""
 
@@ -198,7 +221,6 @@ class _Problem:
         cache = self.out / "costtogo" / f"{self.name}.npz"
         cache.parent.mkdir(parents=True, exist_ok=True)
         record = self.out / "synthesis.json"
-        times = json.loads(record.read_text()) if record.exists() else {}
         par = {"parallel": "processes", "n_workers": self.workers} if self.workers and \
             self.workers > 1 else {}
         t0 = time.perf_counter()
@@ -230,14 +252,13 @@ class _Problem:
                     ctx["ctg"].save(cache)
             ctx["options"] = fs.search_options(time_limit=self.time_limit, **par)
         ctg = ctx.get("ctg")
-        if ctg is not None and self.name not in times:
-            times[self.name] = {
+        if ctg is not None:
+            _record_synthesis(record, self.name, {
                 "synthesis_s": float(ctg.build_time + ctg.solve_time),
                 "build_s": float(ctg.build_time),
                 "solve_s": float(ctg.solve_time),
                 "wall_s_including_setup": time.perf_counter() - t0,
-            }
-            record.write_text(json.dumps(times, indent=1))
+            })
         self._ctx = ctx
         return ctx
 
