@@ -501,6 +501,8 @@ def summarize(out: Path) -> list[dict[str, Any]]:
             "verified": sum(bool(r.get("verified")) for r in recs),
             "synthesis_s": (synth.get(row.problem, {}).get("synthesis_s")
                             if row.method == "SWP" else None),
+            "synthesis_wall_s": (synth.get(row.problem, {}).get("wall_s_including_setup")
+                                 if row.method == "SWP" else None),
             "wall": _stats([r["wall_s"] for r in ok]),
             "solver": _stats([r["solver_s"] for r in ok]),
             "sim16": _stats(sim),
@@ -637,7 +639,11 @@ def write_reports(out: Path) -> list[Path]:
           + ", median 1-minute load average "
           + ("unknown" if r["load"] is None else f"{r['load']:.2f}")
           + f" on {machine['cores']} cores, gcswalk commit "
-          + (", ".join(r["commits"]) or "unknown") + "." for r in rows],
+          + (", ".join(r["commits"]) or "unknown")
+          + ("" if r["synthesis_wall_s"] is None else
+             f"; synthesis wall time including setup (graph, moments, cache file) "
+             f"{r['synthesis_wall_s']:.3g} s")
+          + "." for r in rows],
     ]
     (out / "table1.md").write_text("\n".join(md) + "\n")
     with (out / "table1.csv").open("w", newline="") as f:
