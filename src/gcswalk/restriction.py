@@ -477,10 +477,9 @@ def _result_from_solution(gcs, prog, sol, x_target, timings, stats, overrides=()
                           message=f"restriction along {'-'.join(prog.walk)}: {sol.status}")
     ys, us = prog.unpack(sol.x)
     costs = tuple(prog.step_costs_at(sol.x).tolist())
-    return WalkResult(
-        sol.status, prog.walk, ys, us, costs, float(sum(costs)), timings=timings, stats=stats,
-        x_target=x_target, edge_overrides=overrides,
-    )
+    # positional (field order of WalkResult): keyword passing costs a microsecond per result
+    return WalkResult(sol.status, prog.walk, ys, us, costs, float(sum(costs)), None, False, None,
+                      timings, stats, x_target, overrides)
 
 
 def factor_psd(M: np.ndarray, where: str = "matrix", clip: float = 1e-12,

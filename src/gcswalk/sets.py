@@ -245,6 +245,10 @@ class Point(ConvexSet):
     def equality_rows(self):
         return np.eye(self.dim), self.p
 
+    def _violation(self, x: np.ndarray) -> float:
+        # the rows are [I; -I] x <= [p; -p]: the largest violation is ||x - p||_inf
+        return max(map(abs, (x - self.p).tolist()), default=0.0)
+
     def chebyshev_center(self):
         return self.p.copy(), 0.0
 
