@@ -465,18 +465,7 @@ class WalkPlanner:
             if r.status not in Status.OK:
                 continue
             prog = self._cache_program(task[0], run, task[2])
-            costs = prog.step_costs_at(r.x)
-            if prefix_mode:
-                j = len(node.walk)  # index of the child's point in the solved walk
-                points = tuple(r.x[i] for i in prog.iy[: j + 1])
-                values = tuple(r.x[i] for i in prog.iu[:j])
-                g = float(costs[:j].sum())
-            else:
-                points = (*node.points, r.x[prog.iy[1]])
-                values = (*node.edge_values, r.x[prog.iu[0]])
-                g = node.g + float(costs[0])
-            child = _Node((*node.walk, c[1]), points, values, g, c)
-            children.append((r.objective, child))
+            children.append((r.objective, self._child(node, (*node.walk, c[1]), c, prog, r)))
         if opts.goal_test_on_generation:
             children += self._goal_tests(run, node, [ch for _, ch in children], x_source)
         return children
@@ -508,20 +497,29 @@ class WalkPlanner:
             if r.status not in Status.OK:
                 continue
             prog = self._cache_program(task[0], run, task[2])
-            costs = prog.step_costs_at(r.x)
-            if opts.prefix_reoptimization:
-                points = tuple(r.x[i] for i in prog.iy)
-                values = tuple(r.x[i] for i in prog.iu)
-                g = float(costs.sum())
-                score = r.objective
-            else:
-                points = (*child.points, r.x[prog.iy[1]])
-                values = (*child.edge_values, r.x[prog.iu[0]])
-                g = child.g + float(costs[0])
-                score = (child.g - node.g) + r.objective
-            tag = (child.vertex, self.target)
-            out.append((score, _Node((*child.walk, self.target), points, values, g, tag)))
+            score = r.objective if opts.prefix_reoptimization else \
+                (child.g - node.g) + r.objective
+            out.append((score, self._child(child, (*child.walk, self.target),
+                                           (child.vertex, self.target), prog, r)))
         return out
+
+    def _child(self, parent: _Node, walk: tuple, tag: tuple, prog, r) -> _Node:
+        """The node of ``walk`` (``parent``'s walk plus one vertex) from the solve ``r``.
+
+        With prefix re-optimization ``prog`` covers the whole walk from the source (the
+        parent's points are re-optimized too); otherwise it covers the last step only.
+        """
+        costs = prog.step_costs_at(r.x)
+        if self.options.prefix_reoptimization:
+            j = len(parent.walk)  # index of the new point in the solved walk
+            points = tuple(r.x[i] for i in prog.iy[: j + 1])
+            values = tuple(r.x[i] for i in prog.iu[:j])
+            g = float(costs[:j].sum())
+        else:
+            points = (*parent.points, r.x[prog.iy[1]])
+            values = (*parent.edge_values, r.x[prog.iu[0]])
+            g = parent.g + float(costs[0])
+        return _Node(walk, points, values, g, tag)
 
     def _cache_program(self, walk, run, F):
         from .restriction import compile_walk
