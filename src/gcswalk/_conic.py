@@ -24,10 +24,12 @@ __all__ = [
     "FINAL_SETTINGS",
     "SDP_SETTINGS",
     "ConicBuilder",
+    "ConicPiece",
     "ConicProgram",
     "ConicSolution",
     "SolverSettings",
     "Status",
+    "assemble",
 ]
 
 
@@ -210,56 +212,172 @@ class ConicBuilder:
         """Objective term ``q^T x[cols]``."""
         self._q.append((np.asarray(cols, dtype=int), np.asarray(q, dtype=float)))
 
-    def build(self) -> ConicProgram:
-        """Assemble the sparse data; row tags map to their row ranges in ``ConicProgram.tags``."""
-        n = self.n
+    def piece(self) -> ConicPiece:
+        """The rows and objective terms collected so far, in this builder's own columns.
+
+        A piece is immutable and can be placed into many programs at different columns with
+        :func:`assemble` (e.g. one piece per edge of a walk, built once per graph).
+        """
+        ar, ag, ac, av, bs, m, sizes, tags = [], [], [], [], [], [], [], []
+        for gi, group in enumerate(_GROUPS):
+            row = 0
+            for cols, M, b, size, tag in self._groups[group]:
+                nz = np.nonzero(M)
+                ar.append(row + nz[0])
+                ag.append(np.full(nz[0].size, gi, dtype=np.int64))
+                ac.append(cols[nz[1]])
+                av.append(M[nz])
+                bs.append(b)
+                if tag is not None:
+                    tags.append((tag, gi, row, row + b.size))
+                if size is not None:
+                    sizes.append((gi, size))
+                row += b.size
+            m.append(row)
         Pr, Pc, Pv = [], [], []
         for rows, cols, M in self._P:
             Pr.append(np.repeat(rows, len(cols)))
             Pc.append(np.tile(cols, len(rows)))
             Pv.append(M.ravel())
-        if Pr:
-            r, c, v = np.concatenate(Pr), np.concatenate(Pc), np.concatenate(Pv)
-            upper = r <= c
-            P = _csc(r[upper], c[upper], v[upper], (n, n))
-        else:
-            P = _csc(np.zeros(0, int), np.zeros(0, int), np.zeros(0), (n, n))
+        qc = [cols for cols, _ in self._q]
+        qv = [v for _, v in self._q]
+        return ConicPiece(self.n, _cat(ar, int), _cat(ag, int), _cat(ac, int), _cat(av),
+                          _cat(bs), tuple(m), tuple(sizes), tuple(tags), _cat(Pr, int),
+                          _cat(Pc, int), _cat(Pv), _cat(qc, int), _cat(qv), self.constant)
+
+    def build(self) -> ConicProgram:
+        """Assemble the sparse data; row tags map to their row ranges in ``ConicProgram.tags``."""
+        return assemble(self.n, [(self.piece(), np.arange(self.n))])
+
+
+_GROUPS = ("zero", "nonneg", "soc", "psd")
+
+
+def _cat(arrays: list, dtype=float) -> np.ndarray:
+    """Concatenation of a list of 1-D arrays (an empty array of ``dtype`` for none), read-only."""
+    out = np.concatenate(arrays).astype(dtype, copy=False) if arrays else np.zeros(0, dtype)
+    out.flags.writeable = False
+    return out
+
+
+class ConicPiece(NamedTuple):
+    """Rows and objective terms in local columns ``0..ncols-1`` (see :meth:`ConicBuilder.piece`).
+
+    ``A`` triplets carry their cone group (0 zero, 1 nonnegative, 2 second-order, 3 PSD) and
+    their row inside the piece's rows of that group; ``b`` lists the piece's rows group by group;
+    ``m`` counts them per group; ``cones`` gives ``(group, size)`` of every second-order and PSD
+    cone in order; ``tags`` gives ``(tag, group, lo, hi)``; ``P_*`` are full (not triangular)
+    triplets of ``P``, ``q_*`` entries of ``q`` (summed where repeated).
+    """
+
+    ncols: int
+    A_rows: np.ndarray
+    A_groups: np.ndarray
+    A_cols: np.ndarray
+    A_vals: np.ndarray
+    b: np.ndarray
+    m: tuple[int, int, int, int]
+    cones: tuple[tuple[int, int], ...]
+    tags: tuple[tuple[str, int, int, int], ...]
+    P_rows: np.ndarray
+    P_cols: np.ndarray
+    P_vals: np.ndarray
+    q_cols: np.ndarray
+    q_vals: np.ndarray
+    constant: float
+
+
+_CONE_TYPES = (None, None, clarabel.SecondOrderConeT, clarabel.PSDTriangleConeT)
+
+
+def assemble(n: int, parts, constant: float = 0.0) -> ConicProgram:
+    """A :class:`ConicProgram` with ``n`` variables from pieces placed at given columns.
+
+    Parameters
+    ----------
+    n : int
+        Number of variables of the program.
+    parts : sequence of (ConicPiece, numpy.ndarray)
+        Each piece with the program column of each of its local columns.  Rows are stacked cone
+        group by cone group (zero, nonnegative, second-order, PSD) and, inside a group, piece by
+        piece in the order given; objective terms are summed.
+    constant : float
+        Added to the pieces' objective constants.
+
+    Rows, cones, tags and summation order are those of one :class:`ConicBuilder` receiving the
+    pieces' rows in this order, so the result equals that builder's :meth:`ConicBuilder.build`.
+    """
+    pieces = [p for p, _ in parts]
+    maps = [np.asarray(cm, dtype=np.int64) for _, cm in parts]
+    for p, cm in zip(pieces, maps):
+        if cm.size != p.ncols:
+            raise GCSModelError(f"a piece with {p.ncols} columns placed at {cm.size} columns")
+    colmap = np.concatenate(maps) if len(maps) > 1 else maps[0]
+    colbase = np.zeros(len(maps), dtype=np.int64)
+    np.cumsum([cm.size for cm in maps[:-1]], out=colbase[1:])
+    return _assemble(n, pieces, colmap, colbase, constant)
+
+
+def _assemble(n: int, pieces, colmap: np.ndarray, colbase: np.ndarray,
+              constant: float = 0.0) -> ConicProgram:
+    """:func:`assemble` with the column maps already concatenated (piece ``k`` at
+    ``colmap[colbase[k] : colbase[k] + ncols]``)."""
+    # row offset of every (piece, group): groups stacked, pieces stacked inside a group
+    M = np.array([p.m for p in pieces], dtype=np.int64).reshape(len(pieces), 4)
+    totals = M.sum(axis=0)
+    offs = np.cumsum(M, axis=0) - M
+    offs += (np.cumsum(totals) - totals)[None, :]
+    nrows = int(totals.sum())
+    part = np.arange(len(pieces))
+    # A
+    nnz = [p.A_rows.size for p in pieces]
+    rep = np.repeat(part, nnz)
+    Ag = np.concatenate([p.A_groups for p in pieces])
+    Ar = offs[rep, Ag] + np.concatenate([p.A_rows for p in pieces])
+    Ac = colmap[np.concatenate([p.A_cols for p in pieces]) + colbase[rep]]
+    A = _csc(Ar, Ac, np.concatenate([p.A_vals for p in pieces]), (nrows, n))
+    # b: the piece's rows of each group, in group order, to their offsets
+    b = np.empty(nrows)
+    if nrows:
+        bpart = np.repeat(np.repeat(part, 4), M.ravel())
+        bgroup = np.repeat(np.tile(np.arange(4), len(pieces)), M.ravel())
+        within = np.arange(nrows) - np.repeat((np.cumsum(M.ravel()) - M.ravel()), M.ravel())
+        b[offs[bpart, bgroup] + within] = np.concatenate([p.b for p in pieces])
+    # P (upper triangle of the mapped triplets) and q
+    nP = [p.P_rows.size for p in pieces]
+    if sum(nP):
+        repP = np.repeat(part, nP)
+        Pr = colmap[np.concatenate([p.P_rows for p in pieces]) + colbase[repP]]
+        Pc = colmap[np.concatenate([p.P_cols for p in pieces]) + colbase[repP]]
+        Pv = np.concatenate([p.P_vals for p in pieces])
+        upper = Pr <= Pc
+        P = _csc(Pr[upper], Pc[upper], Pv[upper], (n, n))
+    else:
+        P = _csc(np.zeros(0, int), np.zeros(0, int), np.zeros(0), (n, n))
+    nq = [p.q_cols.size for p in pieces]
+    if sum(nq):
+        qc = colmap[np.concatenate([p.q_cols for p in pieces]) + colbase[np.repeat(part, nq)]]
+        q = np.bincount(qc, weights=np.concatenate([p.q_vals for p in pieces]), minlength=n)
+    else:
         q = np.zeros(n)
-        for cols, v in self._q:
-            np.add.at(q, cols, v)
-        Ar, Ac, Av, bs, cones, tags = [], [], [], [], [], {}
-        row = 0
-        for group in ("zero", "nonneg", "soc", "psd"):
-            entries = self._groups[group]
-            count = 0
-            for cols, M, b, size, tag in entries:
-                m = b.size
-                nz = np.nonzero(M)
-                Ar.append(row + nz[0])
-                Ac.append(cols[nz[1]])
-                Av.append(M[nz])
-                bs.append(b)
-                if tag is not None:
-                    tags.setdefault(tag, []).append((row, row + m))
-                if group == "soc":
-                    cones.append(clarabel.SecondOrderConeT(size))
-                elif group == "psd":
-                    cones.append(clarabel.PSDTriangleConeT(size))
-                row += m
-                count += m
-            if count and group == "zero":
-                cones.insert(0, clarabel.ZeroConeT(count))
-            elif count and group == "nonneg":
-                cones.append(clarabel.NonnegativeConeT(count))
-        # ZeroCone must precede the nonneg cone: insert order above guarantees it
-        A = _csc(
-            np.concatenate(Ar) if Ar else np.zeros(0, int),
-            np.concatenate(Ac) if Ac else np.zeros(0, int),
-            np.concatenate(Av) if Av else np.zeros(0),
-            (row, n),
-        )
-        b = np.concatenate(bs) if bs else np.zeros(0)
-        return ConicProgram(P, q, A, b, cones, self.constant, tags)
+    # cones in Clarabel's order: zero, nonnegative, then each SOC, then each PSD triangle
+    cones = []
+    if totals[0]:
+        cones.append(clarabel.ZeroConeT(int(totals[0])))
+    if totals[1]:
+        cones.append(clarabel.NonnegativeConeT(int(totals[1])))
+    tags: dict[str, list[tuple[int, int]]] = {}
+    for gi in (0, 1, 2, 3):
+        for k, p in enumerate(pieces):
+            for g, size in p.cones:
+                if g == gi:
+                    cones.append(_CONE_TYPES[gi](int(size)))
+            for tag, g, lo, hi in p.tags:
+                if g == gi:
+                    o = int(offs[k, gi])
+                    tags.setdefault(tag, []).append((o + lo, o + hi))
+    constant = constant + sum(p.constant for p in pieces)
+    return ConicProgram(P, q, A, b, cones, constant, tags)
 
 
 def _csc(rows: np.ndarray, cols: np.ndarray, vals: np.ndarray, shape) -> sp.csc_matrix:

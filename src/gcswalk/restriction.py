@@ -24,7 +24,14 @@ from collections.abc import Sequence
 import numpy as np
 import scipy.sparse as sp
 
-from ._conic import FINAL_SETTINGS, ConicBuilder, ConicSolution, SolverSettings, Status
+from ._conic import (
+    FINAL_SETTINGS,
+    ConicBuilder,
+    ConicSolution,
+    SolverSettings,
+    Status,
+    _assemble,
+)
 from .costs import NormCost, QuadraticCost
 from .errors import GCSModelError, InfeasibleQueryError
 from .graph import Edge, GraphOfConvexSets
@@ -111,12 +118,140 @@ def _add_cost_terms(b: ConicBuilder, cols: np.ndarray, terms) -> None:
             raise GCSModelError(f"unsupported cost term {t!r}")
 
 
+class _Step:
+    """One step of a walk compiled once per (edge, end vertices, head-set flag) and reused.
+
+    ``piece`` holds the step's rows and objective in local columns ``(y_tail, u, y_head, aux)``
+    (aux: epigraph variables of norm costs); the rest is its true cost (edge plus head vertex)
+    for :meth:`WalkProgram.step_costs_at`.
+    """
+
+    __slots__ = (
+        "Q",
+        "Q_csr",
+        "c",
+        "d",
+        "head",
+        "naux",
+        "nh",
+        "norms",
+        "nt",
+        "piece",
+        "q",
+        "tail",
+    )
+
+    def __init__(self, e: Edge, tail, head, head_set: bool) -> None:
+        # the ends are kept to check reuse; not the edge (it keys the weak cache of steps)
+        self.tail, self.head = tail, head
+        nt, d, nh = tail.dim, e.edge_var_dim, head.dim
+        self.nt, self.d, self.nh = nt, d, nh
+        b = ConicBuilder()
+        it, iu, ih = b.add_variables(nt), b.add_variables(d), b.add_variables(nh)
+        cols = np.concatenate([it, iu, ih])
+        # the order of rows and terms is that of the step loop of the original builder
+        if head_set:
+            _add_set(b, ih, head.set)
+        if e.edge_var_set is not None:
+            _add_set(b, iu, e.edge_var_set)
+        if e.intersect:
+            _add_set(b, ih, tail.set)
+        G, h = e.inequality_rows()
+        b.add_inequalities(cols, G, h)
+        H, k = e.equality_rows(include_dynamics=True)
+        b.add_equalities(cols, H, k)
+        _add_cost_terms(b, cols, e.cost)
+        _add_cost_terms(b, ih, head.cost)
+        self.piece = b.piece()
+        self.naux = b.n - cols.size
+        # true step cost: quadratic terms summed into one block, norm terms kept
+        m = cols.size
+        Q, q, c, norms = np.zeros((m, m)), np.zeros(m), 0.0, []
+        off = m - nh
+        for t in e.cost:
+            if isinstance(t, QuadraticCost):
+                Q += t.Q
+                q += t.q
+                c += t.c
+            else:
+                norms.append((np.arange(m), t))
+        for t in head.cost:
+            if isinstance(t, QuadraticCost):
+                Q[off:, off:] += t.Q
+                q[off:] += t.q
+                c += t.c
+            else:
+                norms.append((np.arange(off, m), t))
+        self.Q, self.q, self.c, self.norms = Q, q, c, tuple(norms)
+        Qs = sp.csr_matrix(Q)
+        self.Q_csr = (Qs.data, Qs.indices.astype(np.int64), Qs.indptr.astype(np.int64))
+
+
+_STEPS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_VERTEX_PIECES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_FIXED_PIECES: dict[tuple, object] = {}
+
+
+def _step(e: Edge, tail, head, head_set: bool) -> _Step:
+    """The compiled step of edge ``e`` (kept per edge object while the edge lives)."""
+    per = _STEPS.get(e)
+    if per is None:
+        per = _STEPS[e] = {}
+    st = per.get(head_set)
+    if st is None or st.tail is not tail or st.head is not head:
+        st = per[head_set] = _Step(e, tail, head, head_set)
+    return st
+
+
+def _set_piece(vertex):
+    """Rows of ``vertex``'s set on its own columns (the free source)."""
+    got = _VERTEX_PIECES.get(vertex)
+    if got is None or got[0] is not vertex.set:
+        b = ConicBuilder()
+        _add_set(b, b.add_variables(vertex.dim), vertex.set)
+        got = _VERTEX_PIECES[vertex] = (vertex.set, b.piece())
+    return got[1]
+
+
+def _fixed_piece(kind: str, n: int, r: int = 0):
+    """The source / target equality (``y = parameter``) or the terminal rows, by size."""
+    key = (kind, n, r)
+    got = _FIXED_PIECES.get(key)
+    if got is None:
+        b = ConicBuilder()
+        if kind == "J":
+            s, y = b.add_variables(r), b.add_variables(n)
+            # s - F_x y_K = F_0, with a dense placeholder so the sparsity pattern is fixed
+            b.add_equalities(np.concatenate([s, y]), np.hstack([np.eye(r), np.ones((r, n))]),
+                             np.zeros(r), tag="J")
+            b.add_quadratic(s, np.eye(r))
+        else:
+            b.add_equalities(b.add_variables(n), np.eye(n), np.zeros(n), tag=kind)
+        got = _FIXED_PIECES[key] = b.piece()
+    return got
+
+
+def _ranges(starts: list[int], lengths: list[int]) -> np.ndarray:
+    """``concatenate([arange(s, s + l) for s, l in zip(starts, lengths)])``, vectorized."""
+    lengths_a = np.asarray(lengths, dtype=np.int64)
+    total = int(lengths_a.sum())
+    if total == 0:
+        return np.zeros(0, dtype=np.int64)
+    ends = np.cumsum(lengths_a)
+    shift = np.asarray(starts, dtype=np.int64) - (ends - lengths_a)
+    return np.arange(total, dtype=np.int64) + np.repeat(shift, lengths_a)
+
+
 class WalkProgram:
     """A compiled restriction along one vertex sequence.
 
     Build with :func:`compile_walk`.  :meth:`solve` takes the source point, the optional target
     point and the optional terminal factor ``F`` (``||F [1; y_K]||^2``) and only swaps numbers.
     Not thread-safe: give each thread its own program.
+
+    Building stitches together pieces compiled once per edge (:class:`_Step`): variables are
+    ``y_0..y_K``, then ``u_1..u_K``, then the norm-cost epigraph variables step by step, then
+    the terminal variables; rows are grouped by cone, step by step inside a group.
     """
 
     def __init__(
@@ -134,49 +269,56 @@ class WalkProgram:
         self.edges = tuple(edges)
         self.target_point = target_point
         self.terminal_rows = terminal_rows
+        self.free_source = free_source
         verts = [gcs.vertex(v) for v in self.walk]
         K = len(self.edges)
-        b = ConicBuilder()
-        self.iy = [b.add_variables(v.dim) for v in verts]
-        self.iu = [b.add_variables(e.edge_var_dim) for e in self.edges]
+        steps = [_step(e, verts[i], verts[i + 1], not (i == K - 1 and target_point))
+                 for i, e in enumerate(self.edges)]
+        ny = [v.dim for v in verts]
+        nu = [st.d for st in steps]
+        oy = np.zeros(K + 2, dtype=np.int64)
+        np.cumsum(ny, out=oy[1:])
+        ou = np.zeros(K + 1, dtype=np.int64)
+        np.cumsum(nu, out=ou[1:])
+        ou += oy[-1]
+        oy_l, ou_l = oy.tolist(), ou.tolist()
+        self.iy = [np.arange(oy_l[i], oy_l[i + 1]) for i in range(K + 1)]
+        self.iu = [np.arange(ou_l[i], ou_l[i + 1]) for i in range(K)]
         self._y_unpack = _unpacker(self.iy)
         self._u_unpack = _unpacker(self.iu)
-        # source: y_0 = x_source (parameter), or y_0 anywhere in its set
-        self.free_source = free_source
-        n0 = verts[0].dim
+        n = ou_l[-1]
+        # pieces and their column segments (start, length) in program order
+        pieces, starts, lengths = [], [], []
         if free_source:
-            _add_set(b, self.iy[0], verts[0].set)
+            pieces.append(_set_piece(verts[0]))
         else:
-            b.add_equalities(self.iy[0], np.eye(n0), np.zeros(n0), tag="src")
-        for i, e in enumerate(self.edges, start=1):
-            cols = np.concatenate([self.iy[i - 1], self.iu[i - 1], self.iy[i]])
-            if not (i == K and target_point):
-                _add_set(b, self.iy[i], verts[i].set)
-            if e.edge_var_set is not None:
-                _add_set(b, self.iu[i - 1], e.edge_var_set)
-            if e.intersect:
-                _add_set(b, self.iy[i], verts[i - 1].set)
-            G, h = e.inequality_rows()
-            b.add_inequalities(cols, G, h)
-            H, k = e.equality_rows(include_dynamics=True)
-            b.add_equalities(cols, H, k)
-            _add_cost_terms(b, cols, e.cost)
-            _add_cost_terms(b, self.iy[i], verts[i].cost)
-        nK = verts[-1].dim
+            pieces.append(_fixed_piece("src", ny[0]))
+        starts.append(0)
+        lengths.append(ny[0])
+        for i, st in enumerate(steps):
+            pieces.append(st.piece)
+            starts += [oy_l[i], ou_l[i], oy_l[i + 1], n]
+            lengths += [st.nt, st.d, st.nh, st.naux]
+            n += st.naux
+        nK = ny[-1]
         if target_point:
-            b.add_equalities(self.iy[K], np.eye(nK), np.zeros(nK), tag="tgt")
+            pieces.append(_fixed_piece("tgt", nK))
+            starts.append(oy_l[K])
+            lengths.append(nK)
         self.is_ = None
         if terminal_rows:
             r = terminal_rows
-            self.is_ = b.add_variables(r)
-            cols = np.concatenate([self.is_, self.iy[K]])
-            # s - F_x y_K = F_0, with a dense placeholder so the sparsity pattern is fixed
-            M = np.hstack([np.eye(r), np.ones((r, nK))])
-            b.add_equalities(cols, M, np.zeros(r), tag="J")
-            b.add_quadratic(self.is_, np.eye(r))
-        self.conic = b.build()
+            self.is_ = np.arange(n, n + r)
+            pieces.append(_fixed_piece("J", nK, r))
+            starts += [n, oy_l[K]]
+            lengths += [r, nK]
+            n += r
+        colmap = _ranges(starts, lengths)
+        colbase = np.zeros(len(pieces), dtype=np.int64)
+        np.cumsum([p.ncols for p in pieces[:-1]], out=colbase[1:])
+        self.conic = _assemble(n, pieces, colmap, colbase)
         self._head_costs = tuple(v.cost for v in verts[1:])
-        self._preparestep_costs_at()
+        self._prepare_step_costs(steps, oy_l, ou_l, colmap, colbase)
         self._src_rows = None if free_source else slice(*self.conic.tags["src"][0])
         self._tgt_rows = slice(*self.conic.tags["tgt"][0]) if target_point else None
         if terminal_rows:
@@ -231,47 +373,37 @@ class WalkProgram:
             raw[self.iu[i]] = us[i]
         return tuple(self.step_costs_at(raw)[:n].tolist())
 
-    def _preparestep_costs_at(self) -> None:
+    def _prepare_step_costs(self, steps, oy, ou, colmap, colbase) -> None:
         """Stack every step's quadratic terms block-diagonally for vectorized evaluation."""
-        blocks, idx, qs, consts, starts, norms = [], [], [], [], [], []
-        start = 0
-        for i, e in enumerate(self.edges, start=1):
-            cols = np.concatenate([self.iy[i - 1], self.iu[i - 1], self.iy[i]])
-            m = cols.size
-            Q, q, c = np.zeros((m, m)), np.zeros(m), 0.0
-            off = m - self.iy[i].size
-            for t in e.cost:
-                if isinstance(t, QuadraticCost):
-                    Q += t.Q
-                    q += t.q
-                    c += t.c
-                else:
-                    norms.append((i - 1, cols, t))
-            for t in self._head_costs[i - 1]:
-                if isinstance(t, QuadraticCost):
-                    Q[off:, off:] += t.Q
-                    q[off:] += t.q
-                    c += t.c
-                else:
-                    norms.append((i - 1, self.iy[i], t))
-            starts.append(start)
-            start += m
-            blocks.append(Q)
-            idx.append(cols)
-            qs.append(q)
-            consts.append(c)
-        size = start
+        K = len(steps)
+        ms = [st.nt + st.d + st.nh for st in steps]
+        self._ce_idx = _ranges([x for i in range(K) for x in (oy[i], ou[i], oy[i + 1])],
+                               [x for st in steps for x in (st.nt, st.d, st.nh)])
+        starts = np.zeros(K, dtype=np.int64)
+        np.cumsum(ms[:-1], out=starts[1:])
+        size = int(sum(ms))
         if size <= 256:
             Qbd = np.zeros((size, size))
-            for s0, Q in zip(starts, blocks):
-                Qbd[s0 : s0 + Q.shape[0], s0 : s0 + Q.shape[0]] = Q
-        else:
-            Qbd = sp.block_diag(blocks, format="csr")
+            for s0, m, st in zip(starts.tolist(), ms, steps):
+                Qbd[s0 : s0 + m, s0 : s0 + m] = st.Q
+        else:  # block-diagonal CSR straight from the steps' CSR parts
+            data = np.concatenate([st.Q_csr[0] for st in steps])
+            nnz = [st.Q_csr[0].size for st in steps]
+            indices = np.concatenate([st.Q_csr[1] for st in steps]) + np.repeat(starts, nnz)
+            nnz_off = np.zeros(K, dtype=np.int64)
+            np.cumsum(nnz[:-1], out=nnz_off[1:])
+            indptr = np.concatenate(
+                [st.Q_csr[2][:-1] + o for st, o in zip(steps, nnz_off.tolist())] + [[sum(nnz)]]
+            )
+            Qbd = sp.csr_matrix((data, indices, indptr), shape=(size, size))
         self._ce_Q = Qbd
-        self._ce_idx = np.concatenate(idx)
-        self._ce_q = np.concatenate(qs)
-        self._ce_c = np.array(consts)
-        self._ce_starts = np.array(starts, dtype=np.int64)
+        self._ce_q = np.concatenate([st.q for st in steps])
+        self._ce_c = np.array([st.c for st in steps])
+        self._ce_starts = starts
+        norms = []
+        for i, st in enumerate(steps):
+            for cols, t in st.norms:
+                norms.append((i, colmap[colbase[i + 1] + cols], t))
         self._ce_norms = norms
 
     def step_costs_at(self, x: np.ndarray) -> np.ndarray:
@@ -289,14 +421,14 @@ class WalkProgram:
 
 def _data_positions(A, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
     """Indices into ``A.data`` (CSC) of the entries (rows x cols), shaped (len(rows), len(cols))."""
-    pos = np.empty((len(rows), len(cols)), dtype=np.int64)
-    for j, col in enumerate(cols):
-        start, end = A.indptr[col], A.indptr[col + 1]
-        idx = A.indices[start:end]
-        where = np.searchsorted(idx, rows)
-        if np.any(where >= idx.size) or np.any(idx[np.minimum(where, idx.size - 1)] != rows):
-            raise AssertionError("terminal block not found in A")  # internal invariant
-        pos[:, j] = start + where
+    m = max(A.shape[0], 1)
+    # CSC with sorted indices: the keys col * m + row of the stored entries are increasing
+    keys = np.repeat(np.arange(A.shape[1], dtype=np.int64), np.diff(A.indptr)) * m + A.indices
+    want = (np.asarray(cols, dtype=np.int64)[None, :] * m
+            + np.asarray(rows, dtype=np.int64)[:, None])
+    pos = np.searchsorted(keys, want)
+    if np.any(pos >= keys.size) or np.any(keys[np.minimum(pos, keys.size - 1)] != want):
+        raise AssertionError("terminal block not found in A")  # internal invariant
     return pos
 
 

@@ -1,0 +1,199 @@
+"""The stitched program build (per-edge pieces, ``_conic.assemble``) against a plain builder.
+
+``WalkProgram`` assembles its conic data from pieces compiled once per edge.  These tests build
+the same program the straightforward way -- one ``ConicBuilder`` receiving every row step by
+step -- and require identical data: the same ``P``, ``q``, ``A``, ``b``, cones and row tags, so
+the solver sees the same program and the search takes the same decisions.
+"""
+
+import numpy as np
+import pytest
+
+from gcswalk import Box, Ellipsoid, GraphOfConvexSets, NormCost, Point, edge_squared_distance
+from gcswalk._conic import ConicBuilder, assemble
+from gcswalk.costs import QuadraticCost
+from gcswalk.graph import Dynamics
+from gcswalk.problems import example1, skill_chaining
+from gcswalk.restriction import WalkProgram, _add_cost_terms, _add_set, compile_walk
+
+
+def reference_conic(gcs, walk, edges, *, target_point, terminal_rows, free_source):
+    """The restriction of ``walk`` assembled by one builder, row by row (the definition)."""
+    verts = [gcs.vertex(v) for v in walk]
+    K = len(edges)
+    b = ConicBuilder()
+    iy = [b.add_variables(v.dim) for v in verts]
+    iu = [b.add_variables(e.edge_var_dim) for e in edges]
+    if free_source:
+        _add_set(b, iy[0], verts[0].set)
+    else:
+        b.add_equalities(iy[0], np.eye(verts[0].dim), np.zeros(verts[0].dim), tag="src")
+    for i, e in enumerate(edges, start=1):
+        cols = np.concatenate([iy[i - 1], iu[i - 1], iy[i]])
+        if not (i == K and target_point):
+            _add_set(b, iy[i], verts[i].set)
+        if e.edge_var_set is not None:
+            _add_set(b, iu[i - 1], e.edge_var_set)
+        if e.intersect:
+            _add_set(b, iy[i], verts[i - 1].set)
+        G, h = e.inequality_rows()
+        b.add_inequalities(cols, G, h)
+        H, k = e.equality_rows(include_dynamics=True)
+        b.add_equalities(cols, H, k)
+        _add_cost_terms(b, cols, e.cost)
+        _add_cost_terms(b, iy[i], verts[i].cost)
+    nK = verts[-1].dim
+    if target_point:
+        b.add_equalities(iy[K], np.eye(nK), np.zeros(nK), tag="tgt")
+    if terminal_rows:
+        r = terminal_rows
+        s = b.add_variables(r)
+        b.add_equalities(np.concatenate([s, iy[K]]), np.hstack([np.eye(r), np.ones((r, nK))]),
+                         np.zeros(r), tag="J")
+        b.add_quadratic(s, np.eye(r))
+    return b.build(), iy, iu
+
+
+def assert_same_program(a, b):
+    for name in ("P", "A"):
+        x, y = getattr(a, name), getattr(b, name)
+        assert x.shape == y.shape, name
+        np.testing.assert_array_equal(x.indptr, y.indptr, err_msg=name)
+        np.testing.assert_array_equal(x.indices, y.indices, err_msg=name)
+        np.testing.assert_array_equal(x.data, y.data, err_msg=name)
+    np.testing.assert_array_equal(a.q, b.q)
+    np.testing.assert_array_equal(a.b, b.b)
+    assert [repr(c) for c in a.cones] == [repr(c) for c in b.cones]
+    assert a.tags == b.tags
+    assert a.constant == b.constant
+
+
+def mixed_graph():
+    """Ellipsoids, norm costs (epigraph variables), edge variables, intersect flags, dynamics."""
+    g = GraphOfConvexSets("mixed")
+    g.add_vertex("s", Point([0.0, 0.0]))
+    g.add_vertex("a", Box([-1, -1], [3, 2]), cost=NormCost(np.eye(2), np.zeros(2), 0.5))
+    g.add_vertex("b", Ellipsoid(np.diag([0.5, 1.0]), [2.0, 0.0]))
+    g.add_vertex("t", Point([3.0, 0.0]))
+    l2 = NormCost(np.hstack([-np.eye(2), np.eye(2)]), np.zeros(2))
+    g.add_edge("s", "a", cost=edge_squared_distance(2, constant=1.0))
+    g.add_edge("a", "a", cost=[l2, QuadraticCost(np.zeros((4, 4)), np.zeros(4), 1.0)])
+    g.add_edge("a", "b", cost=l2, intersect=True)
+    g.add_edge("b", "a", cost=QuadraticCost(np.diag([1.0, 0.0, 1.0, 0.0, 1.0]), np.zeros(5), 2.0),
+               edge_var_set=Box([-1.0], [1.0]),
+               dynamics=Dynamics((0,), np.array([[1.0, 0.0]]), np.array([[1.0]]),
+                                 np.array([0.0])))
+    g.add_edge("b", "t", cost=edge_squared_distance(2))
+    g.add_edge("a", "t", cost=edge_squared_distance(2))
+    return g
+
+
+def random_walks(g, n, max_len, rng):
+    names = list(g.vertex_names)
+    out = []
+    while len(out) < n:
+        w = [names[rng.integers(len(names))]]
+        for _ in range(int(rng.integers(1, max_len + 1))):
+            nxt = g.successors(w[-1])
+            if not nxt:
+                break
+            w.append(nxt[rng.integers(len(nxt))])
+        if len(w) >= 2:
+            out.append(tuple(w))
+    return out
+
+
+@pytest.mark.parametrize("graph", ["mixed", "example1", "skill"])
+def test_stitched_build_equals_the_plain_builder(graph):
+    g = {"mixed": mixed_graph, "example1": example1.example1,
+         "skill": skill_chaining.build_skill_chaining_graph}[graph]()
+    rng = np.random.default_rng(1)
+    for walk in random_walks(g, 12, 10, rng):
+        edges = g.walk_edges(walk)
+        for target_point in (False, True):
+            for terminal_rows in (0, 3):
+                for free_source in (False, True):
+                    prog = WalkProgram(g, walk, edges, target_point=target_point,
+                                       terminal_rows=terminal_rows, free_source=free_source)
+                    ref, iy, iu = reference_conic(
+                        g, walk, edges, target_point=target_point,
+                        terminal_rows=terminal_rows, free_source=free_source)
+                    assert_same_program(prog.conic, ref)
+                    assert [list(i) for i in prog.iy] == [list(i) for i in iy]
+                    assert [list(i) for i in prog.iu] == [list(i) for i in iu]
+                    # the per-step true costs agree with the edge and vertex cost terms
+                    x = rng.normal(size=ref.num_variables)
+                    want = [g.edge(walk[i], walk[i + 1]).cost_value(
+                                np.concatenate([x[iy[i]], x[iu[i]], x[iy[i + 1]]]))
+                            + sum(t(x[iy[i + 1]]) for t in g.vertex(walk[i + 1]).cost)
+                            for i in range(len(edges))]
+                    np.testing.assert_allclose(prog.step_costs_at(x), want, rtol=1e-12,
+                                               atol=1e-12)
+
+
+def test_terminal_positions_address_the_placeholder_block():
+    g = mixed_graph()
+    prog = WalkProgram(g, ("s", "a", "b"), g.walk_edges(("s", "a", "b")), target_point=False,
+                       terminal_rows=2)
+    A = prog.conic.A
+    lo, hi = prog.conic.tags["J"][0]
+    pos = prog._J_pos_flat.reshape(hi - lo, len(prog.iy[-1]))
+    dense = A.toarray()
+    for r in range(hi - lo):
+        for j, col in enumerate(prog.iy[-1]):
+            assert A.indices[pos[r, j]] == lo + r
+            assert A.data[pos[r, j]] == dense[lo + r, col] == 1.0
+
+
+def test_edge_overrides_get_their_own_pieces():
+    # a per-step override edge (same ends, other cost) must not reuse the graph edge's piece
+    g = mixed_graph()
+    walk = ("s", "a", "t")
+    base, _ = compile_walk(g, walk, target_point=True)
+    e = g.edge("a", "t")
+    from dataclasses import replace
+
+    e2 = replace(e, cost=(QuadraticCost(np.zeros((4, 4)), np.zeros(4), 7.0),))
+    over, cached = compile_walk(g, walk, edges=(g.edge("s", "a"), e2), target_point=True)
+    assert not cached
+    assert over.conic.constant == pytest.approx(base.conic.constant + 7.0)
+    ref, _, _ = reference_conic(g, walk, (g.edge("s", "a"), e2), target_point=True,
+                                terminal_rows=0, free_source=False)
+    assert_same_program(over.conic, ref)
+
+
+def test_assemble_places_pieces_at_their_columns():
+    # two copies of one piece at swapped columns equal one builder with both row blocks
+    b = ConicBuilder()
+    x = b.add_variables(2)
+    b.add_inequalities(x, np.array([[1.0, 2.0], [0.0, -1.0]]), np.array([3.0, 0.0]))
+    b.add_equalities(x, np.array([[1.0, 1.0]]), np.array([1.0]), tag="e")
+    b.add_soc(x, -np.eye(2), np.array([1.0, 0.0]))
+    b.add_quadratic(x, np.eye(2), np.array([1.0, -1.0]), 0.5)
+    piece = b.piece()
+    prog = assemble(3, [(piece, np.array([0, 1])), (piece, np.array([2, 1]))])
+    ref = ConicBuilder()
+    y = ref.add_variables(3)
+    for cols in (y[[0, 1]], y[[2, 1]]):
+        ref.add_inequalities(cols, np.array([[1.0, 2.0], [0.0, -1.0]]), np.array([3.0, 0.0]))
+        ref.add_equalities(cols, np.array([[1.0, 1.0]]), np.array([1.0]), tag="e")
+        ref.add_soc(cols, -np.eye(2), np.array([1.0, 0.0]))
+        ref.add_quadratic(cols, np.eye(2), np.array([1.0, -1.0]), 0.5)
+    assert_same_program(prog, ref.build())
+    assert prog.tags["e"] == [(0, 1), (1, 2)]
+    with pytest.raises(Exception, match="columns"):
+        assemble(3, [(piece, np.array([0, 1, 2]))])
+
+
+def test_compiled_steps_do_not_keep_a_graph_alive():
+    import gc
+    import weakref
+
+    g = skill_chaining.build_skill_chaining_graph()
+    walk = (skill_chaining.source_name("012"), skill_chaining.arm_name("012"),
+            skill_chaining.TARGET)
+    WalkProgram(g, walk, g.walk_edges(walk), target_point=False)
+    ref = weakref.ref(g.edge(*walk[:2]))
+    del g
+    gc.collect()
+    assert ref() is None
