@@ -14,11 +14,22 @@ from gcswalk._conic import ConicBuilder, assemble
 from gcswalk.costs import QuadraticCost
 from gcswalk.graph import Dynamics
 from gcswalk.problems import example1, skill_chaining
-from gcswalk.restriction import WalkProgram, _add_cost_terms, _add_set, compile_walk
+from gcswalk.restriction import (
+    WalkProgram,
+    _add_cost_terms,
+    _add_set,
+    _implied_rows,
+    compile_walk,
+)
 
 
-def reference_conic(gcs, walk, edges, *, target_point, terminal_rows, free_source):
-    """The restriction of ``walk`` assembled by one builder, row by row (the definition)."""
+def reference_conic(gcs, walk, edges, *, target_point, terminal_rows, free_source,
+                    reduce=True):
+    """The restriction of ``walk`` assembled by one builder, row by row (the definition).
+
+    With ``reduce`` the head-set rows implied through the edge's copies are left out where the
+    tail is constrained to its set (as ``WalkProgram`` does); without it every row is kept.
+    """
     verts = [gcs.vertex(v) for v in walk]
     K = len(edges)
     b = ConicBuilder()
@@ -31,7 +42,9 @@ def reference_conic(gcs, walk, edges, *, target_point, terminal_rows, free_sourc
     for i, e in enumerate(edges, start=1):
         cols = np.concatenate([iy[i - 1], iu[i - 1], iy[i]])
         if not (i == K and target_point):
-            _add_set(b, iy[i], verts[i].set)
+            skip = _implied_rows(e, verts[i - 1], verts[i]) if reduce and (
+                i > 1 or free_source) else None
+            _add_set(b, iy[i], verts[i].set, skip)
         if e.edge_var_set is not None:
             _add_set(b, iu[i - 1], e.edge_var_set)
         if e.intersect:
@@ -197,3 +210,39 @@ def test_compiled_steps_do_not_keep_a_graph_alive():
     del g
     gc.collect()
     assert ref() is None
+
+
+def test_left_out_rows_are_implied_on_skill_chaining():
+    # the reduced programs have the optimum of the full ones, and their points lie in every set
+    from gcswalk._conic import FINAL_SETTINGS, Status
+
+    g = skill_chaining.build_skill_chaining_graph()
+    insts = skill_chaining.random_instances(4, 0)
+    rng = np.random.default_rng(2)
+    checked = infeasible = dropped = 0
+    for k in range(80):
+        inst = insts[k % len(insts)]
+        walk = [inst.source_vertex()]
+        for _ in range(int(rng.integers(1, 9))):
+            nxt = [v for v in g.successors(walk[-1]) if v != skill_chaining.TARGET]
+            walk.append(nxt[rng.integers(len(nxt))])
+        walk = tuple(walk)
+        x0 = inst.initial_state()
+        edges = g.walk_edges(walk)
+        prog = WalkProgram(g, walk, edges, target_point=False)
+        full, iy, _ = reference_conic(g, walk, edges, target_point=False, terminal_rows=0,
+                                      free_source=False, reduce=False)
+        dropped += full.num_rows - prog.conic.num_rows
+        sol = prog.solve(x0, settings=FINAL_SETTINGS)
+        b = full.b.copy()
+        b[slice(*full.tags["src"][0])] = x0
+        ref = full.solve(FINAL_SETTINGS, b=b)
+        assert (sol.status in Status.OK) == (ref.status in Status.OK), walk
+        if sol.status in Status.OK:
+            checked += 1
+            assert sol.objective == pytest.approx(ref.objective, abs=1e-6, rel=1e-6)
+            for v, idx in zip(walk, iy):
+                assert g.vertex(v).set._violation(sol.x[idx]) <= 1e-6
+        else:
+            infeasible += 1
+    assert checked >= 10 and infeasible >= 10 and dropped > 0

@@ -93,8 +93,12 @@ _EMPTY = np.empty(0)
 _EMPTY.flags.writeable = False
 
 
-def _add_set(b: ConicBuilder, cols: np.ndarray, S: ConvexSet) -> None:
+def _add_set(b: ConicBuilder, cols: np.ndarray, S: ConvexSet,
+             skip: np.ndarray | None = None) -> None:
+    """Rows of ``S`` on ``cols``; ``skip`` masks linear rows to leave out (implied elsewhere)."""
     A, rhs = S.linear_rows()
+    if skip is not None and skip.any():
+        A, rhs = A[~skip], rhs[~skip]
     b.add_inequalities(cols, A, rhs)
     C, d = S.equality_rows()
     b.add_equalities(cols, C, d)
@@ -116,6 +120,52 @@ def _add_cost_terms(b: ConicBuilder, cols: np.ndarray, terms) -> None:
             b.add_linear([tau], [t.weight])
         else:  # pragma: no cover - as_terms guarantees the type
             raise GCSModelError(f"unsupported cost term {t!r}")
+
+
+def _copies(e: Edge) -> dict[int, int]:
+    """Head coordinates ``j`` that edge ``e`` sets equal to a tail coordinate ``i``: {j: i}."""
+    H, k = e.equality_rows(include_dynamics=True)
+    nt, d = e.n_tail, e.edge_var_dim
+    out: dict[int, int] = {}
+    for row, rhs in zip(H, k):
+        nz = np.flatnonzero(row)
+        if rhs != 0.0 or nz.size != 2 or not (nz[0] < nt <= nt + d <= nz[1]):
+            continue
+        if row[nz[0]] == -row[nz[1]]:
+            out[int(nz[1] - nt - d)] = int(nz[0])
+    return out
+
+
+def _implied_rows(e: Edge, tail, head) -> np.ndarray:
+    """Mask of the linear rows of ``head``'s set implied by ``tail``'s set and ``e``'s copies.
+
+    A head row ``a^T y_head <= beta`` whose coordinates are all copies of tail coordinates
+    (equality or dynamics rows ``y_head[j] = y_tail[i]``) reads ``a'^T y_tail <= beta``; it is
+    implied when the tail set has a row in the same direction with a right-hand side at least
+    as tight.  Used only where the tail point is itself constrained to its whole set.
+    """
+    Ah, bh = head.set.linear_rows()
+    skip = np.zeros(Ah.shape[0], dtype=bool)
+    At, bt = tail.set.linear_rows()
+    if not Ah.shape[0] or not At.shape[0]:
+        return skip
+    cp = _copies(e)
+    if not cp:
+        return skip
+    nt_norm = np.linalg.norm(At, axis=1)
+    for r in range(Ah.shape[0]):
+        nz = np.flatnonzero(Ah[r])
+        if nz.size == 0 or any(int(j) not in cp for j in nz):
+            continue
+        a = np.zeros(At.shape[1])
+        for j in nz:
+            a[cp[int(j)]] += Ah[r, j]
+        na = np.linalg.norm(a)
+        # a tail row with the same direction and a rhs at least as tight
+        same = np.all(np.abs(At / nt_norm[:, None] - a / na) <= 1e-12, axis=1)
+        if np.any(same & (bt / nt_norm <= bh[r] / na + 1e-12)):
+            skip[r] = True
+    return skip
 
 
 class _Step:
@@ -141,7 +191,7 @@ class _Step:
         "tail",
     )
 
-    def __init__(self, e: Edge, tail, head, head_set: bool) -> None:
+    def __init__(self, e: Edge, tail, head, head_set: bool, reduce: bool) -> None:
         # the ends are kept to check reuse; not the edge (it keys the weak cache of steps)
         self.tail, self.head = tail, head
         nt, d, nh = tail.dim, e.edge_var_dim, head.dim
@@ -151,7 +201,7 @@ class _Step:
         cols = np.concatenate([it, iu, ih])
         # the order of rows and terms is that of the step loop of the original builder
         if head_set:
-            _add_set(b, ih, head.set)
+            _add_set(b, ih, head.set, _implied_rows(e, tail, head) if reduce else None)
         if e.edge_var_set is not None:
             _add_set(b, iu, e.edge_var_set)
         if e.intersect:
@@ -192,14 +242,20 @@ _VERTEX_PIECES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 _FIXED_PIECES: dict[tuple, object] = {}
 
 
-def _step(e: Edge, tail, head, head_set: bool) -> _Step:
-    """The compiled step of edge ``e`` (kept per edge object while the edge lives)."""
+def _step(e: Edge, tail, head, head_set: bool, reduce: bool) -> _Step:
+    """The compiled step of edge ``e`` (kept per edge object while the edge lives).
+
+    ``head_set``: the head point is constrained to its set (not the fixed target point).
+    ``reduce``: the tail point is constrained to its whole set elsewhere in the program, so
+    head rows implied through the edge's copies are left out (:func:`_implied_rows`).
+    """
     per = _STEPS.get(e)
     if per is None:
         per = _STEPS[e] = {}
-    st = per.get(head_set)
+    key = (head_set, reduce)
+    st = per.get(key)
     if st is None or st.tail is not tail or st.head is not head:
-        st = per[head_set] = _Step(e, tail, head, head_set)
+        st = per[key] = _Step(e, tail, head, head_set, reduce)
     return st
 
 
@@ -251,7 +307,11 @@ class WalkProgram:
 
     Building stitches together pieces compiled once per edge (:class:`_Step`): variables are
     ``y_0..y_K``, then ``u_1..u_K``, then the norm-cost epigraph variables step by step, then
-    the terminal variables; rows are grouped by cone, step by step inside a group.
+    the terminal variables; rows are grouped by cone, step by step inside a group.  Linear rows
+    of ``X_{w_i}`` that the edge's copies make identical to rows of ``X_{w_{i-1}}`` are left
+    out when ``y_{i-1}`` is itself constrained to ``X_{w_{i-1}}`` (every step but a first one
+    from a fixed source): the feasible set and the optimum are unchanged, the program is
+    smaller (about half the rows on the skill-chaining graph).
     """
 
     def __init__(
@@ -272,7 +332,10 @@ class WalkProgram:
         self.free_source = free_source
         verts = [gcs.vertex(v) for v in self.walk]
         K = len(self.edges)
-        steps = [_step(e, verts[i], verts[i + 1], not (i == K - 1 and target_point))
+        # y_0 is in its set only with a free source (a fixed source is a parameter); every
+        # later tail is the head of the previous step, constrained to its whole set
+        steps = [_step(e, verts[i], verts[i + 1], not (i == K - 1 and target_point),
+                       i > 0 or free_source)
                  for i, e in enumerate(self.edges)]
         ny = [v.dim for v in verts]
         nu = [st.d for st in steps]
