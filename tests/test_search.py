@@ -300,3 +300,25 @@ def test_allowed_matches_a_brute_force_check_of_prohibited_lists(ex1):
         want = not any(walk[e - len(p) + 1:e + 1] == p for p in subs
                        for e in range(max(start, len(p) - 1), len(walk)))
         assert planner.allowed(walk, start) == want
+
+
+@pytest.mark.parametrize("driver", ["greedy", "astar"])
+def test_prefix_reoptimization_ratio(driver):
+    # method.md 6.6: re-optimize the prefix only for walks of <= 5 vertices or a length
+    # divisible by the ratio; other expansions solve their candidates from the node's point
+    from gcswalk.restriction import program_cache
+
+    with pytest.raises(Exception, match="prefix_reoptimization_ratio"):
+        SearchOptions(prefix_reoptimization_ratio=0)
+    starts = {}
+    for ratio in (1, 1000):
+        g = example1()
+        ctg = synthesize_cost_to_go(g, "t", push_up=[PushUp.dirac("s", X_SOURCE)])
+        opts = SearchOptions(driver=driver, lookahead=1, prefix_reoptimization=True,
+                             prefix_reoptimization_ratio=ratio)
+        r = shortest_walk(g, "s", X_SOURCE, "t", X_TARGET, cost_to_go=ctg, options=opts)
+        assert r.success and verify_walk(g, r).ok and r.cost >= r.lower_bound - 1e-6
+        assert len(r.walk) > 6  # some expansions had more than 5 vertices
+        starts[ratio] = {key[0][0] for key in program_cache(g)}
+    assert starts[1] == {"s"}  # every candidate program starts at the source
+    assert starts[1000] > {"s"}  # some were solved from a node's point

@@ -63,6 +63,12 @@ class SearchOptions:
         Infinity-norm tolerance of the repeated (vertex, point) test.
     prefix_reoptimization : bool
         Candidate programs cover the whole path from the source (scores are full costs).
+    prefix_reoptimization_ratio : int
+        With ``prefix_reoptimization``, re-optimize the prefix only when the expanded node's
+        walk has at most 5 vertices or a number of vertices divisible by this ratio; other
+        expansions solve their candidates from the node's point, as without the option, and
+        score them by the node's cost so far plus that (method.md section 6.6).  Default 1:
+        always.
     zero_heuristic : bool
         Drop the cost-to-go term (ablation).
     goal_test_on_generation : bool
@@ -108,6 +114,7 @@ class SearchOptions:
     prohibited_subsequences: tuple[tuple[str, ...], ...] = ()
     same_state_tol: float = 1e-3
     prefix_reoptimization: bool = False
+    prefix_reoptimization_ratio: int = 1
     zero_heuristic: bool = False
     goal_test_on_generation: bool = False
     precompute_k_step_table: bool = False
@@ -132,7 +139,7 @@ class SearchOptions:
             raise GCSModelError(f"SearchOptions.parallel must be one of {_PARALLEL}, got "
                                 f"{self.parallel!r}")
         for name in ("lookahead", "max_expansions", "subpath_expansion_limit", "min_run_length",
-                     "max_cycle_candidates", "simulated_cores"):
+                     "max_cycle_candidates", "simulated_cores", "prefix_reoptimization_ratio"):
             if int(getattr(self, name)) < 1:
                 raise GCSModelError(f"SearchOptions.{name} must be >= 1")
         if self.backtracking_limit < 0:
@@ -451,7 +458,7 @@ class WalkPlanner:
         """Solve every candidate of ``node``; return (score, child) in candidate order."""
         opts = self.options
         cands = self._candidates(node)
-        prefix_mode = opts.prefix_reoptimization
+        prefix_mode = self._prefix_mode(node)
         tasks = []
         for c in cands:
             F = run.factors.get(c[-1]) if run.factors else None
@@ -460,21 +467,36 @@ class WalkPlanner:
             else:
                 tasks.append((c, node.points[-1], F, opts.candidate_settings))
         results = run.batch(tasks)
+        # scores are full costs whenever the option is on (the A*-like driver keys on them)
+        offset = node.g if opts.prefix_reoptimization and not prefix_mode else 0.0
         children = []
         for c, task, r in zip(cands, tasks, results):
             if r.status not in Status.OK:
                 continue
             prog = self._cache_program(task[0], run, task[2])
-            children.append((r.objective, self._child(node, (*node.walk, c[1]), c, prog, r)))
+            child = self._child(node, (*node.walk, c[1]), c, prog, r, prefix_mode)
+            children.append((offset + r.objective, child))
         if opts.goal_test_on_generation:
-            children += self._goal_tests(run, node, [ch for _, ch in children], x_source)
+            children += self._goal_tests(run, node, [ch for _, ch in children], x_source,
+                                         prefix_mode)
         return children
 
-    def _goal_tests(self, run: _Run, node: _Node, children: list, x_source):
+    def _prefix_mode(self, node: _Node) -> bool:
+        """Whether ``node``'s candidates re-optimize the whole path (method.md section 6.6)."""
+        opts = self.options
+        if not opts.prefix_reoptimization:
+            return False
+        n = len(node.walk)
+        return n <= 5 or n % opts.prefix_reoptimization_ratio == 0
+
+    def _goal_tests(self, run: _Run, node: _Node, children: list, x_source,
+                    prefix_mode: bool):
         """Target nodes one edge past each child adjacent to the target (scored like children).
 
         Each returned score is relative to ``node`` in the same way as the children's: the full
-        cost from the source with prefix re-optimization, else the cost from ``node``'s point.
+        cost from the source with prefix re-optimization (``prefix_mode``: the whole path is
+        solved again; otherwise the child's cost so far plus its target step), else the cost
+        from ``node``'s point.
         """
         opts = self.options
         tested, tasks = [], []
@@ -488,7 +510,7 @@ class WalkPlanner:
                 continue
             child.goal_tested = True
             tested.append(child)
-            if opts.prefix_reoptimization:
+            if prefix_mode:
                 tasks.append((walk, x_source, F, opts.candidate_settings))
             else:
                 tasks.append(((v, self.target), child.points[-1], F, opts.candidate_settings))
@@ -497,20 +519,25 @@ class WalkPlanner:
             if r.status not in Status.OK:
                 continue
             prog = self._cache_program(task[0], run, task[2])
-            score = r.objective if opts.prefix_reoptimization else \
-                (child.g - node.g) + r.objective
+            if prefix_mode:
+                score = r.objective
+            elif opts.prefix_reoptimization:
+                score = child.g + r.objective
+            else:
+                score = (child.g - node.g) + r.objective
             out.append((score, self._child(child, (*child.walk, self.target),
-                                           (child.vertex, self.target), prog, r)))
+                                           (child.vertex, self.target), prog, r, prefix_mode)))
         return out
 
-    def _child(self, parent: _Node, walk: tuple, tag: tuple, prog, r) -> _Node:
+    def _child(self, parent: _Node, walk: tuple, tag: tuple, prog, r,
+               prefix_mode: bool) -> _Node:
         """The node of ``walk`` (``parent``'s walk plus one vertex) from the solve ``r``.
 
-        With prefix re-optimization ``prog`` covers the whole walk from the source (the
-        parent's points are re-optimized too); otherwise it covers the last step only.
+        With ``prefix_mode`` ``prog`` covers the whole walk from the source (the parent's
+        points are re-optimized too); otherwise it covers the last step only.
         """
         costs = prog.step_costs_at(r.x)
-        if self.options.prefix_reoptimization:
+        if prefix_mode:
             j = len(parent.walk)  # index of the new point in the solved walk
             points = tuple(r.x[i] for i in prog.iy[: j + 1])
             values = tuple(r.x[i] for i in prog.iu[:j])
