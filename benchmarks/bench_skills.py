@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import time
 from collections.abc import Sequence
@@ -88,6 +89,7 @@ def run_queries(instances, ctg, options, label: str, *, shared_graph: bool = Fal
                    "success": False, "cost": None, "wall_s": time.perf_counter() - t0,
                    "expansions": None, "num_solves": None, "fallback_used": None}
         del g
+        rec["load_avg_1min"] = os.getloadavg()[0]  # the machine is shared: record its load
         out.append(rec)
         if verbose:
             fb = " (fallback)" if rec.get("fallback_used") else ""
@@ -145,11 +147,13 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     instances = sc.random_instances(args.trials, args.seed)
     g = sc.skill_chaining_graph()
+    load_start = os.getloadavg()
     t0 = time.perf_counter()
     ctg = sc.synthesize(g, cache_path=args.cache)
     synth_wall = time.perf_counter() - t0
     report: dict[str, Any] = {
         "problem": "skill-chaining",
+        "load_avg_start": list(load_start),
         "shared_graph": bool(args.shared_graph),
         "graph": {"vertices": len(g.vertices), "edges": len(g.edges)},
         "synthesis": {"wall_s": synth_wall,
@@ -183,6 +187,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         else:
             report["runs"]["spp"] = {"summary": None, "note": "drake not installed"}
 
+    report["load_avg_end"] = list(os.getloadavg())
     s = report["synthesis"]
     print(f"V-B skill chaining: {report['graph']['vertices']} vertices, "
           f"{report['graph']['edges']} edges; {args.trials} random queries (seed {args.seed})")
@@ -203,6 +208,9 @@ def main(argv: Sequence[str] | None = None) -> int:
               + (f"  fallback {sm['fallback_used']}" if sm.get("fallback_used") else ""))
     print("paper SWP: solve 0.36 (2.67) s [simulated 16-core], cost 17.2 (23.5), success 100%; "
           "SPP timed out (0%)")
+    print("load average (1, 5, 15 min): start "
+          + " ".join(f"{x:.2f}" for x in report["load_avg_start"]) + ", end "
+          + " ".join(f"{x:.2f}" for x in report["load_avg_end"]))
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(report, fh, indent=1)

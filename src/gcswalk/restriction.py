@@ -445,7 +445,7 @@ class WalkProgram:
         starts = np.zeros(K, dtype=np.int64)
         np.cumsum(ms[:-1], out=starts[1:])
         size = int(sum(ms))
-        if size <= 256:
+        if size <= 32:
             Qbd = np.zeros((size, size))
             for s0, m, st in zip(starts.tolist(), ms, steps):
                 Qbd[s0 : s0 + m, s0 : s0 + m] = st.Q
