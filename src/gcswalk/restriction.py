@@ -152,19 +152,23 @@ def _implied_rows(e: Edge, tail, head) -> np.ndarray:
     cp = _copies(e)
     if not cp:
         return skip
-    nt_norm = np.linalg.norm(At, axis=1)
-    for r in range(Ah.shape[0]):
-        nz = np.flatnonzero(Ah[r])
-        if nz.size == 0 or any(int(j) not in cp for j in nz):
-            continue
-        a = np.zeros(At.shape[1])
-        for j in nz:
-            a[cp[int(j)]] += Ah[r, j]
-        na = np.linalg.norm(a)
-        # a tail row with the same direction and a rhs at least as tight
-        same = np.all(np.abs(At / nt_norm[:, None] - a / na) <= 1e-12, axis=1)
-        if np.any(same & (bt / nt_norm <= bh[r] / na + 1e-12)):
-            skip[r] = True
+    j = np.fromiter(cp.keys(), dtype=np.int64)
+    M = np.zeros((Ah.shape[1], At.shape[1]))  # head coordinate j -> tail coordinate cp[j]
+    M[j, np.fromiter(cp.values(), dtype=np.int64)] = 1.0
+    copied = np.zeros(Ah.shape[1], dtype=bool)
+    copied[j] = True
+    nonzero = Ah != 0
+    cand = np.flatnonzero(nonzero.any(axis=1) & ~nonzero[:, ~copied].any(axis=1))
+    if cand.size == 0:
+        return skip
+    Am = Ah[cand] @ M  # the candidate head rows as rows on the tail point
+    na = np.linalg.norm(Am, axis=1)
+    nt = np.linalg.norm(At, axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        same = np.all(np.abs((Am / na[:, None])[:, None, :] - (At / nt[:, None])[None, :, :])
+                      <= 1e-12, axis=2)
+        tight = (bt / nt)[None, :] <= (bh[cand] / na)[:, None] + 1e-12
+    skip[cand] = np.any(same & tight, axis=1)
     return skip
 
 
