@@ -51,6 +51,22 @@ def test_cached_resolve_only_swaps_vectors():
     assert cached
 
 
+def test_cost_matrix_zeros_are_not_stored():
+    # an edge cost on (x_u, x_v) in R^3 that only weighs the first coordinates: the 6x6 block
+    # is mostly zero, and zeros stored in P would fill the KKT factor
+    g = GraphOfConvexSets()
+    for name in "abc":
+        g.add_vertex(name, Box(-np.ones(3), np.ones(3)))
+    cost = edge_squared_distance(3, weight=[1.0, 0.0, 0.0])
+    g.add_edge("a", "b", cost=cost)
+    g.add_edge("b", "c", cost=cost)
+    prog, _ = compile_walk(g, list("abc"))
+    P = prog.conic.P
+    assert np.all(P.data != 0)
+    # per edge: diagonal (x_u[0], x_v[0]) and their cross term; x_b[0] is shared
+    assert P.nnz == 5
+
+
 def test_dynamics_edge_variables_norm_cost_and_ellipsoid():
     g = GraphOfConvexSets()
     g.add_vertex("x0", Box([-1], [1]))

@@ -220,8 +220,10 @@ class ConicBuilder:
             Pv.append(M.ravel())
         if Pr:
             r, c, v = np.concatenate(Pr), np.concatenate(Pc), np.concatenate(Pv)
-            upper = r <= c
-            P = _csc(r[upper], c[upper], v[upper], (n, n))
+            # upper triangle, structural zeros dropped: a dense cost block with mostly zero
+            # entries would otherwise fill the KKT factor (1.5x slower iiwa candidate solves)
+            keep = (r <= c) & (v != 0.0)
+            P = _csc(r[keep], c[keep], v[keep], (n, n))
         else:
             P = _csc(np.zeros(0, int), np.zeros(0, int), np.zeros(0), (n, n))
         q = np.zeros(n)
