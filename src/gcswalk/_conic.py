@@ -86,6 +86,10 @@ class SolverSettings:
     time_limit : float
         Seconds per solve (``inf`` for none).
     verbose : bool
+    iterative_refinement : bool
+        Clarabel's iterative refinement of each KKT solve.  Off for the search's candidate
+        programs: on the iiwa lookahead programs it took 40% of the solve time and changed no
+        status, walk or cost; final solves keep it.
     """
 
     tol_gap_abs: float = 1e-8
@@ -96,6 +100,7 @@ class SolverSettings:
     max_iter: int = 200
     time_limit: float = float("inf")
     verbose: bool = False
+    iterative_refinement: bool = True
 
     def __post_init__(self) -> None:
         for name in ("tol_gap_abs", "tol_gap_rel", "tol_feas", "tol_infeas_abs", "tol_infeas_rel"):
@@ -117,6 +122,7 @@ class SolverSettings:
         s.tol_infeas_abs = self.tol_infeas_abs
         s.tol_infeas_rel = self.tol_infeas_rel
         s.max_iter = self.max_iter
+        s.iterative_refinement_enable = self.iterative_refinement
         if np.isfinite(self.time_limit):
             s.time_limit = self.time_limit
         return s
@@ -130,7 +136,7 @@ class SolverSettings:
 
 
 SDP_SETTINGS = SolverSettings(max_iter=500)
-CANDIDATE_SETTINGS = SolverSettings(1e-6, 1e-6, 1e-6, 1e-6, 1e-6, 200)
+CANDIDATE_SETTINGS = SolverSettings(1e-6, 1e-6, 1e-6, 1e-6, 1e-6, 200, iterative_refinement=False)
 FINAL_SETTINGS = SolverSettings(max_iter=200)
 
 

@@ -8,11 +8,12 @@ workers keep their own caches, receive the graph once (inherited at fork) and th
 
 from __future__ import annotations
 
+import functools
 import multiprocessing as mp
 import os
 import time
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -37,15 +38,35 @@ class BatchResult:
 Task = tuple  # (walk, x_source, x_target, F, settings)
 
 
+_RETRY = frozenset({Status.NUMERICAL_FAILURE, Status.ITERATION_LIMIT})
+
+
+@functools.lru_cache(maxsize=8)
+def _refined(settings: SolverSettings) -> SolverSettings:
+    """``settings`` with iterative refinement (one object per settings: the solver is kept)."""
+    return replace(settings, iterative_refinement=True)
+
+
 def _run_task(gcs: GraphOfConvexSets, cache: dict, task: Task) -> BatchResult:
     walk, x_source, x_target, F, settings = task
     prog, cached = compile_walk(
         gcs, walk, target_point=x_target is not None,
         terminal_rows=0 if F is None else F.shape[0], cache=cache,
     )
+    solve_time = 0.0
+    if not settings.iterative_refinement:
+        sol = prog.solve(x_source, x_target, F, settings)
+        if sol.status not in _RETRY:
+            return _batch_result(sol, sol.solve_time, cached, prog)
+        solve_time = sol.solve_time  # retried with refinement (method.md section 9)
+        settings = _refined(settings)
     sol = prog.solve(x_source, x_target, F, settings)
+    return _batch_result(sol, solve_time + sol.solve_time, cached, prog)
+
+
+def _batch_result(sol, solve_time: float, cached: bool, prog) -> BatchResult:
     ok = sol.status in Status.OK
-    return BatchResult(sol.status, sol.x if ok else None, sol.objective, sol.solve_time,
+    return BatchResult(sol.status, sol.x if ok else None, sol.objective, solve_time,
                        0.0 if cached else prog.build_time)
 
 
