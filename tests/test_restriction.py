@@ -110,6 +110,36 @@ def test_query_errors_name_the_vertex():
         solve_restriction(g, ["s"], X_SOURCE)
 
 
+def test_point_membership_tolerance_is_an_inf_norm():
+    from gcswalk.restriction import check_point
+
+    g = example1()  # s is the point X_SOURCE
+    near = np.asarray(X_SOURCE, dtype=float) + np.array([0.9e-6, 0.9e-6])  # 2-norm > tol
+    np.testing.assert_array_equal(check_point(g, "s", near, "source point"), near)
+    with pytest.raises(InfeasibleQueryError, match=r"violation 1\.1e-06"):
+        check_point(g, "s", np.asarray(X_SOURCE) + np.array([1.1e-6, 0.0]), "source point")
+    with pytest.raises(InfeasibleQueryError, match="contains NaN"):
+        check_point(g, "s", [np.nan, np.nan], "source point")
+
+
+def test_positional_result_constructors_match_the_dataclasses():
+    from dataclasses import fields
+
+    from gcswalk.results import Timings, WalkResult, make_timings, make_walk_result
+
+    t = make_timings(1.0, 2.0, 3.0, None, 4.0)
+    assert t == Timings(1.0, 2.0, 3.0, None, 4.0)
+    values = [getattr(solve_restriction(example1(), list("sabct"), X_SOURCE, X_TARGET), f.name)
+              for f in fields(WalkResult)]
+    fast, slow = make_walk_result(*values), WalkResult(*values)
+    for f in fields(WalkResult):
+        assert getattr(fast, f.name) is getattr(slow, f.name)
+    with pytest.raises(TypeError, match="all 15 fields"):
+        make_walk_result("solved")
+    with pytest.raises(AttributeError):
+        fast.cost = 0.0  # still frozen
+
+
 def test_terminal_cost():
     g = GraphOfConvexSets()
     g.add_vertex("s", Point([0.0]))

@@ -70,9 +70,15 @@ _STATUS_MAP = {
 }
 
 
+#: The same map keyed by Clarabel's status objects (a lookup without ``str``).
+_STATUS_OBJECTS = {getattr(clarabel.SolverStatus, k): v for k, v in _STATUS_MAP.items()
+                   if hasattr(clarabel.SolverStatus, k)}
+
+
 def map_status(status) -> str:
     """Map a Clarabel status to a :class:`Status` string."""
-    return _STATUS_MAP.get(str(status), Status.NUMERICAL_FAILURE)
+    hit = _STATUS_OBJECTS.get(status)
+    return hit if hit is not None else _STATUS_MAP.get(str(status), Status.NUMERICAL_FAILURE)
 
 
 @dataclass(frozen=True)

@@ -28,8 +28,8 @@ from ._conic import FINAL_SETTINGS, ConicBuilder, ConicSolution, SolverSettings,
 from .costs import NormCost, QuadraticCost
 from .errors import GCSModelError, InfeasibleQueryError
 from .graph import Edge, GraphOfConvexSets
-from .results import SearchStats, Timings, WalkResult
-from .sets import ConvexSet
+from .results import SearchStats, WalkResult, make_timings, make_walk_result
+from .sets import ConvexSet, Point
 
 __all__ = [
     "ProgramCache",
@@ -53,6 +53,12 @@ def check_point(gcs: GraphOfConvexSets, vertex: str, x, what: str, tol: float = 
     x = np.asarray(x, dtype=float)
     if x.ndim != 1:
         x = x.reshape(-1)
+    if type(S) is Point and x.size == S.dim:
+        # one dot product tests finiteness and membership (||d||_2 <= tol bounds the inf-norm);
+        # anything else, NaN included, takes the full test below for its message
+        d = x - S.p
+        if d @ d <= tol * tol:
+            return x
     if x.size != S.dim:
         raise InfeasibleQueryError(
             f"{what} has dimension {x.size}, vertex {vertex!r} has dimension {S.dim}"
@@ -464,7 +470,8 @@ def solve_restriction(
     )
     return _result_from_solution(
         gcs, prog, sol, x_target,
-        Timings(time.perf_counter() - t0, 0.0 if cached else prog.build_time, sol.solve_time),
+        make_timings(time.perf_counter() - t0, 0.0 if cached else prog.build_time,
+                     sol.solve_time, None, None),
         _ONE_SOLVE if sol.status in Status.OK else _ONE_FAILED_SOLVE,
         overrides,
     )
@@ -477,9 +484,9 @@ def _result_from_solution(gcs, prog, sol, x_target, timings, stats, overrides=()
                           message=f"restriction along {'-'.join(prog.walk)}: {sol.status}")
     ys, us = prog.unpack(sol.x)
     costs = tuple(prog.step_costs_at(sol.x).tolist())
-    # positional (field order of WalkResult): keyword passing costs a microsecond per result
-    return WalkResult(sol.status, prog.walk, ys, us, costs, float(sum(costs)), None, False, None,
-                      timings, stats, x_target, overrides)
+    # every field in declaration order (a frozen dataclass __init__ costs a microsecond more)
+    return make_walk_result(sol.status, prog.walk, ys, us, costs, float(sum(costs)), None, False,
+                            None, timings, stats, x_target, overrides, True, "")
 
 
 def factor_psd(M: np.ndarray, where: str = "matrix", clip: float = 1e-12,

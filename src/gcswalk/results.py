@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
@@ -148,3 +148,28 @@ class WalkResult:
             "trajectory": [np.asarray(y).tolist() for y in self.trajectory],
             "message": self.message,
         }
+
+
+def _positional(cls):
+    """A constructor of the frozen dataclass ``cls`` taking every field positionally.
+
+    For the re-solve hot path only: a frozen dataclass's ``__init__`` sets each field through
+    ``object.__setattr__`` (about 1.3 us for a ``WalkResult``); this fills the instance
+    dictionary in one call.  The classes have no ``__post_init__``, so nothing is skipped.
+    """
+    names = tuple(f.name for f in fields(cls))
+    new = object.__new__
+
+    def make(*values):
+        if len(values) != len(names):
+            raise TypeError(f"{cls.__name__} needs all {len(names)} fields")
+        obj = new(cls)
+        obj.__dict__.update(zip(names, values))
+        return obj
+
+    return make
+
+
+#: Positional constructors of the hot path (every field, in declaration order).
+make_timings = _positional(Timings)
+make_walk_result = _positional(WalkResult)
