@@ -60,6 +60,51 @@ def test_redundant_rows_are_removed():
         assert HPolytope(A, b).contains(x) == P.contains(x)
 
 
+def _rows_kept_by_one_lp_per_row(P: HPolytope) -> int:
+    from gcswalk.sets import _one_lp_per_row
+
+    n = np.linalg.norm(P.A, axis=1)
+    return int(_one_lp_per_row(P.A / n[:, None], P.b / n, P.C, P.d).sum())
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_redundant_row_removal_matches_one_lp_per_row(seed):
+    # random polytopes in R^5: tangent planes of a sphere (facets) and many shifted copies
+    # and random planes outside it (mostly redundant), in general position
+    rng = np.random.default_rng(seed)
+    U = rng.normal(size=(40, 5))
+    U /= np.linalg.norm(U, axis=1)[:, None]
+    V = rng.normal(size=(200, 5))
+    A = np.vstack([U, V])
+    b = np.concatenate([np.ones(40), np.linalg.norm(V, axis=1) * rng.uniform(1.0, 3.0, 200)])
+    P = HPolytope(A, b)
+    Q = P.remove_redundant_rows()
+    assert Q.A.shape[0] == _rows_kept_by_one_lp_per_row(P)
+    # same set: every original row holds on Q (LP), and samples agree
+    from scipy.optimize import linprog
+
+    for a, beta in zip(A, b):
+        res = linprog(-a, A_ub=Q.A, b_ub=Q.b, bounds=[(None, None)] * 5, method="highs")
+        assert -res.fun <= beta + 1e-7
+    for x in rng.uniform(-2, 2, size=(500, 5)):
+        assert P.contains(x) == Q.contains(x)
+
+
+def test_redundant_row_removal_in_an_affine_hull():
+    # a cube cut by the plane x0 + x1 + x2 = 1: rows are tested within the plane
+    A = np.vstack([np.eye(3), -np.eye(3), [[1.0, 1.0, 0.0]], [[5.0, 5.0, 5.0]]])
+    b = np.array([1, 1, 1, 0, 0, 0, 1.0, 10.0])
+    P = HPolytope(A, b, C=[[1.0, 1.0, 1.0]], d=[1.0])
+    Q = P.remove_redundant_rows()
+    # in the plane the triangle has three sides: x_i <= 1 follows from x >= 0, x0 + x1 <= 1 is
+    # x2 >= 0 again, and 5 (x0 + x1 + x2) <= 10 always holds
+    assert Q.A.shape[0] == 3
+    rng = np.random.default_rng(1)
+    for y in rng.uniform(-1.5, 1.5, size=(500, 2)):
+        x = np.array([y[0], y[1], 1.0 - y[0] - y[1]])
+        assert P.contains(x) == Q.contains(x)
+
+
 def test_ellipsoid_and_intersection():
     e = Ellipsoid.ball([2.0, 1.0], 1.5)
     assert e.contains([3.0, 1.0]) and not e.contains([3.6, 1.0])

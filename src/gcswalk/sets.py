@@ -19,7 +19,7 @@ from collections.abc import Sequence
 from functools import cached_property
 
 import numpy as np
-from scipy.optimize import linprog, minimize
+from scipy.optimize import linprog, minimize, nnls
 
 from .errors import GCSModelError
 
@@ -724,7 +724,16 @@ def _bounding_box(S: ConvexSet) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _nonredundant_rows(A: np.ndarray, b: np.ndarray, C: np.ndarray, d: np.ndarray):
-    """Drop duplicate rows, then each row implied by the others (one LP per row)."""
+    """Drop zero and duplicate rows, then every row implied by the others.
+
+    Clarkson's algorithm with ray shooting, in the affine hull of the equalities: a row that a
+    ray from an interior point crosses first (and alone) is a facet.  Every other row is tested
+    against the facets found so far by nonnegative least squares (:func:`_implied`); when it is
+    not implied, the Farkas certificate is a point outside it, and the ray towards that point
+    reveals another facet.  One LP in all (the centre) instead of one per row: the 19 overlaps
+    of the iiwa regions (8895 rows) take 3 s instead of 33 s.  Undecided rows (ties, numerical
+    trouble) are kept; sets without an interior point fall back to one LP per row.
+    """
     if A.shape[0] == 0:
         return A, b
     norms = np.linalg.norm(A, axis=1)
@@ -733,14 +742,37 @@ def _nonredundant_rows(A: np.ndarray, b: np.ndarray, C: np.ndarray, d: np.ndarra
         return A, b  # an infeasible zero row: keep everything, the set is empty
     An = A[keep] / norms[keep, None]
     bn = b[keep] / norms[keep]
-    # duplicates: same normalized row, keep the tightest
-    order = np.lexsort((bn, *np.round(An, 10).T[::-1]))
+    hull = _affine_hull(C, d)
+    if hull is None:
+        return An, bn
+    x0, N = hull
+    # rows in hull coordinates; rows constant on the hull are implied (or the set is empty)
+    H, h = An @ N, bn - An @ x0
+    hn = np.linalg.norm(H, axis=1)
+    flat = hn <= 1e-12
+    if np.any(h[flat] < -1e-9):
+        return An, bn
+    live = np.flatnonzero(~flat)
+    H, h = H[live] / hn[live, None], h[live] / hn[live]
+    # duplicates within the hull: same normalized row, keep the tightest
+    order = np.lexsort((h, *np.round(H, 10).T[::-1]))
     uniq: list[int] = []
     for idx in order:
-        if uniq and np.allclose(An[idx], An[uniq[-1]], atol=1e-10):
+        if uniq and np.allclose(H[idx], H[uniq[-1]], atol=1e-10):
             continue
         uniq.append(int(idx))
-    An, bn = An[uniq], bn[uniq]
+    uniq_rows = np.array(sorted(uniq), dtype=int)
+    kept = _clarkson(H[uniq_rows], h[uniq_rows])
+    if kept is None:
+        rows = live[uniq_rows]
+        kept = _one_lp_per_row(An[rows], bn[rows], C, d)
+        return An[rows][kept], bn[rows][kept]
+    rows = live[uniq_rows[kept]]
+    return An[rows], bn[rows]
+
+
+def _one_lp_per_row(An, bn, C, d) -> np.ndarray:
+    """Mask of the rows to keep, one LP per row (each row against the rows still kept)."""
     keep_rows = np.ones(An.shape[0], dtype=bool)
     for i in range(An.shape[0]):
         mask = keep_rows.copy()
@@ -753,12 +785,114 @@ def _nonredundant_rows(A: np.ndarray, b: np.ndarray, C: np.ndarray, d: np.ndarra
             b_ub=np.concatenate([bn[mask], [bn[i] + 1.0]]),
             A_eq=C if C.shape[0] else None,
             b_eq=d if C.shape[0] else None,
-            bounds=[(None, None)] * A.shape[1],
+            bounds=[(None, None)] * An.shape[1],
             method="highs",
         )
         if res.status == 0 and -res.fun <= bn[i] + 1e-9:
             keep_rows[i] = False
-    return An[keep_rows], bn[keep_rows]
+    return keep_rows
+
+
+def _clarkson(A: np.ndarray, b: np.ndarray) -> np.ndarray | None:
+    """Mask of the rows of ``{y : A y <= b}`` to keep (see :func:`_nonredundant_rows`).
+
+    The rows are unit vectors without duplicates.  ``None`` when the set has no interior
+    point (the caller falls back).
+    """
+    m, k = A.shape
+    if k == 0 or m == 0:
+        return None
+    cost = np.zeros(k + 1)
+    cost[-1] = -1.0
+    # Chebyshev centre (the rows are unit vectors)
+    res = linprog(cost, A_ub=np.hstack([A, np.ones((m, 1))]), b_ub=b,
+                  bounds=[(None, None)] * k + [(None, 1e6)], method="highs")
+    if res.status != 0 or res.x[-1] <= 1e-9 * (1.0 + np.abs(b).max()):
+        return None
+    yc = res.x[:k]
+    facet = np.zeros(m, dtype=bool)
+
+    def shoot(y0: np.ndarray, D: np.ndarray) -> np.ndarray:
+        """Rows crossed first, and alone, by the rays ``y0 + t D[:, j]`` (``y0`` interior)."""
+        rate = A @ D
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = np.where(rate > 1e-12, (b - A @ y0)[:, None] / rate, np.inf)
+        if m < 2:
+            return np.zeros(int(np.isfinite(t[0]).sum()), dtype=int)
+        two = np.partition(t, 1, axis=0)[:2]
+        ok = np.isfinite(two[0]) & (two[1] > two[0] * (1 + 1e-9) + 1e-12)
+        return np.argmin(t[:, ok], axis=0)
+
+    # rays from the centre along every row's normal and along the axes; facets they miss are
+    # found from the certificates below
+    D = np.hstack([A.T, np.eye(k), -np.eye(k)])
+    for start in range(0, D.shape[1], 1024):
+        facet[shoot(yc, D[:, start:start + 1024])] = True
+    keep = np.ones(m, dtype=bool)
+    M, F = None, None
+    for i in np.flatnonzero(~facet):
+        while not facet[i]:  # (a row may turn out a facet while an earlier one is decided)
+            if M is None:
+                F = np.flatnonzero(facet)
+                M = np.zeros((k + 1, F.size + 1))
+                M[:k, :-1] = A[F].T
+                M[k, :-1] = b[F]
+                M[k, -1] = 1.0
+            implied, witness = _implied(M, A[i], b[i], yc)
+            if implied:
+                keep[i] = False
+                break
+            if witness is None:  # NNLS gave no usable certificate: ask an LP for a point
+                res = linprog(-A[i], A_ub=np.vstack([A[F], A[i]]),
+                              b_ub=np.concatenate([b[F], [b[i] + 1.0]]),
+                              bounds=[(None, None)] * k, method="highs")
+                if res.status != 0:
+                    break  # undecided: keep the row
+                if -res.fun <= b[i] + 1e-9:
+                    keep[i] = False  # implied by facets
+                    break
+                witness = res.x - yc
+            # the segment from yc towards a point of {A_F y <= b_F} outside row i leaves the
+            # set through a row that is not in F yet
+            hit = shoot(yc, witness[:, None])
+            if hit.size == 0 or facet[hit[0]]:
+                break  # a tie or no progress: keep the row
+            facet[hit[0]] = True
+            M = None
+    return keep
+
+
+def _implied(M: np.ndarray, a: np.ndarray, beta: float, yc: np.ndarray):
+    """Whether ``a y <= beta`` follows from the rows ``(A_F, b_F)`` stacked in ``M``.
+
+    Farkas: it does (for a nonempty ``{A_F y <= b_F}``) iff ``A_F^T lam = a`` and
+    ``b_F^T lam + sigma = beta`` have a solution ``lam, sigma >= 0``; nonnegative least squares
+    finds one when its residual vanishes (microseconds instead of an LP).  Otherwise the
+    residual ``(w, w0)`` is a Farkas certificate of the alternative: ``A_F w <= -w0 b_F`` with
+    ``a w > -w0 beta``; so ``-w / w0`` (``w0 < 0``) is a point of the F rows outside row ``a``,
+    and ``w`` (``w0 = 0``) a direction along which the F rows never bind but ``a`` does.
+
+    Returns
+    -------
+    (bool, numpy.ndarray or None)
+        Implied, and otherwise a direction from ``yc`` towards such a point (``None`` when the
+        certificate is not usable numerically).
+    """
+    rhs = np.append(a, beta)
+    try:
+        lam, residual = nnls(M, rhs)
+    except RuntimeError:  # iteration limit: undecided
+        return False, None
+    if residual <= 1e-10 * (1.0 + abs(beta)):
+        return True, None
+    r = rhs - M @ lam
+    w, w0 = r[:-1], r[-1]
+    scale = np.linalg.norm(r)
+    if w0 < -1e-9 * scale:
+        return False, -w / w0 - yc
+    if a @ w > 1e-9 * scale:
+        return False, w
+    return False, None
 
 
 def _hit_and_run(S: ConvexSet, n: int, seed: int, burn_in: int, thin: int) -> np.ndarray:
