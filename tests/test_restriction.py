@@ -7,15 +7,18 @@ from gcswalk import (
     Ellipsoid,
     GCSModelError,
     GraphOfConvexSets,
+    HPolytope,
     InfeasibleQueryError,
     Point,
     Status,
     edge_l2_distance,
     edge_squared_distance,
     solve_restriction,
+    verify_walk,
 )
 from gcswalk.problems.example1 import X_SOURCE, X_TARGET, example1
 from gcswalk.restriction import compile_walk
+from gcswalk.sets import intersect
 
 
 @pytest.mark.parametrize("segment", ["inequalities", "box"])
@@ -92,6 +95,42 @@ def test_intersection_flag():
     g.add_edge("a", "b", intersect=True, cost=edge_squared_distance(2))
     r = solve_restriction(g, ["a", "b"], [0, 0])
     np.testing.assert_allclose(r.trajectory[1], [1, 1], atol=1e-6)
+
+
+def test_intersection_flag_compiles_the_overlap_without_implied_rows():
+    # two 40-gons overlapping in a lens: most rows of each are implied inside the other
+    def ngon(center, k=40):
+        t = 2 * np.pi * np.arange(k) / k
+        A = np.stack([np.cos(t), np.sin(t)], axis=1)
+        return HPolytope(A, np.ones(k) + A @ np.asarray(center))
+
+    g = GraphOfConvexSets()
+    g.add_vertex("a", ngon([0.0, 0.0]))
+    g.add_vertex("b", ngon([1.5, 0.0]))
+    g.add_vertex("c", Box([2.0, -1.0], [3.0, 1.0]))
+    g.add_edge("a", "b", intersect=True, cost=edge_squared_distance(2))
+    g.add_edge("b", "c", cost=edge_squared_distance(2))
+    prog, _ = compile_walk(g, list("abc"), cache={})
+    # rows: the source equalities (2), the knot in the lens, the knot in the box of c (4)
+    lens_rows = prog.conic.num_rows - 2 - 4
+    assert lens_rows < 40
+    r = solve_restriction(g, list("abc"), [-0.5, 0.3], cache={})
+    assert r.success and verify_walk(g, r).ok
+    # the knot in b also lies in a (the flag)
+    knot = r.trajectory[1]
+    assert g.vertex("a").set.contains(knot) and g.vertex("b").set.contains(knot)
+    # same optimum as the two full sets stacked by hand
+    h = GraphOfConvexSets()
+    both = intersect(g.vertex("a").set, g.vertex("b").set)
+    h.add_vertex("a", g.vertex("a").set)
+    h.add_vertex("ab", HPolytope(np.vstack([g.vertex("a").set.A, g.vertex("b").set.A]),
+                                 np.concatenate([g.vertex("a").set.b, g.vertex("b").set.b])))
+    h.add_vertex("c", g.vertex("c").set)
+    h.add_edge("a", "ab", cost=edge_squared_distance(2))
+    h.add_edge("ab", "c", cost=edge_squared_distance(2))
+    ref = solve_restriction(h, ["a", "ab", "c"], [-0.5, 0.3], cache={})
+    assert r.cost == pytest.approx(ref.cost, abs=1e-7)
+    assert both.A.shape[0] == lens_rows
 
 
 def test_query_errors_name_the_vertex():

@@ -163,3 +163,22 @@ def test_emptiness_of_a_far_apart_intersection_in_many_rows():
     P = HPolytope(np.vstack([A, A]), np.concatenate([A @ c1 + 0.5, A @ c2 + 0.5]))
     assert P.is_empty()
     assert not HPolytope(A, A @ c1 + 0.5).is_empty()
+
+
+def test_intersect_pools_rows_drops_implied_ones_and_keeps_ellipsoids():
+    from gcswalk.sets import intersect
+
+    a, b = Box([0, 0], [2, 2]), Box([1, -1], [3, 1])
+    P = intersect(a, b)
+    assert isinstance(P, HPolytope) and P.A.shape[0] == 4  # the box [1, 2] x [0, 1]
+    lo, hi = P.bounding_box()
+    np.testing.assert_allclose(lo, [1, 0], atol=1e-9)
+    np.testing.assert_allclose(hi, [2, 1], atol=1e-9)
+    ball = Ellipsoid.ball([1.5, 0.5], 0.4)
+    Q = intersect(a, b, ball)
+    assert isinstance(Q, Intersection) and len(Q.ellipsoid_rows()) == 1
+    assert Q.contains([1.5, 0.5]) and not Q.contains([1.05, 0.05])
+    with pytest.raises(GCSModelError, match="different dimensions"):
+        intersect(a, Box([0], [1]))
+    with pytest.raises(GCSModelError, match="at least one"):
+        intersect()

@@ -34,7 +34,16 @@ from .graph import Dynamics, Edge, GraphOfConvexSets, Vertex
 from .restriction import solve_restriction
 from .results import SearchStats, Timings, WalkResult
 from .search import SearchOptions, WalkPlanner, shortest_walk
-from .sets import Box, CartesianProduct, ConvexSet, Ellipsoid, HPolytope, Intersection, Point
+from .sets import (
+    Box,
+    CartesianProduct,
+    ConvexSet,
+    Ellipsoid,
+    HPolytope,
+    Intersection,
+    Point,
+    intersect,
+)
 from .verify import Verification, verify_walk
 
 __version__ = "0.1.0"
@@ -78,6 +87,7 @@ __all__ = [
     "edge_l2_distance",
     "edge_squared_distance",
     "enumerate_walks",
+    "intersect",
     "quadratic_on",
     "shortest_walk",
     "solve_restriction",

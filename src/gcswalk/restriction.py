@@ -15,6 +15,7 @@ entries of ``b`` and the terminal factor ``F`` entries of ``A`` and ``b``.
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 import weakref
@@ -29,7 +30,7 @@ from .costs import NormCost, QuadraticCost
 from .errors import GCSModelError, InfeasibleQueryError
 from .graph import Edge, GraphOfConvexSets
 from .results import SearchStats, WalkResult, make_timings, make_walk_result
-from .sets import ConvexSet, Point
+from .sets import ConvexSet, Point, intersect
 
 __all__ = [
     "ProgramCache",
@@ -101,6 +102,16 @@ def _add_set(b: ConicBuilder, cols: np.ndarray, S: ConvexSet) -> None:
         b.add_ellipsoid(cols, E, c)
 
 
+@functools.lru_cache(maxsize=1024)
+def _overlap_ordered(S: ConvexSet, T: ConvexSet) -> ConvexSet:
+    return intersect(S, T)
+
+
+def _overlap(S: ConvexSet, T: ConvexSet) -> ConvexSet:
+    """``S ∩ T`` without implied rows, computed once per pair of sets (either order)."""
+    return _overlap_ordered(S, T) if id(S) <= id(T) else _overlap_ordered(T, S)
+
+
 def _add_cost_terms(b: ConicBuilder, cols: np.ndarray, terms) -> None:
     for t in terms:
         if isinstance(t, QuadraticCost):
@@ -157,11 +168,13 @@ class WalkProgram:
         for i, e in enumerate(self.edges, start=1):
             cols = np.concatenate([self.iy[i - 1], self.iu[i - 1], self.iy[i]])
             if not (i == K and target_point):
-                _add_set(b, self.iy[i], verts[i].set)
+                # x_v in X_v, and in X_u with the intersection flag (implied rows removed)
+                _add_set(b, self.iy[i], _overlap(verts[i - 1].set, verts[i].set)
+                         if e.intersect else verts[i].set)
+            elif e.intersect:
+                _add_set(b, self.iy[i], verts[i - 1].set)
             if e.edge_var_set is not None:
                 _add_set(b, self.iu[i - 1], e.edge_var_set)
-            if e.intersect:
-                _add_set(b, self.iy[i], verts[i - 1].set)
             G, h = e.inequality_rows()
             b.add_inequalities(cols, G, h)
             H, k = e.equality_rows(include_dynamics=True)
