@@ -182,3 +182,16 @@ def test_intersect_pools_rows_drops_implied_ones_and_keeps_ellipsoids():
         intersect(a, Box([0], [1]))
     with pytest.raises(GCSModelError, match="at least one"):
         intersect()
+
+
+def test_intersect_of_products_goes_factor_by_factor():
+    from gcswalk.sets import intersect
+
+    P = CartesianProduct(Box([0, 0], [2, 2]), Box([-1], [1]))
+    Q = CartesianProduct(Box([1, -1], [3, 1]), Box([0], [5]))
+    R = intersect(P, Q)
+    assert isinstance(R, CartesianProduct) and [f.dim for f in R.factors] == [2, 1]
+    assert intersect(Q, P) is R  # computed once per pair, either order
+    rng = np.random.default_rng(0)
+    for x in rng.uniform(-1.5, 3.5, size=(300, 3)):
+        assert R.contains(x) == (P.contains(x) and Q.contains(x))

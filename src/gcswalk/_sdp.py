@@ -26,8 +26,9 @@ import scipy.sparse as sp
 from ._conic import SolverSettings, map_status, svec_indices
 from ._moments import affine_hull
 from .costs import QuadraticCost
+from .errors import GCSModelError
 from .graph import Edge, GraphOfConvexSets
-from .sets import ConvexSet, HPolytope
+from .sets import ConvexSet, intersect
 
 __all__: list[str] = []
 
@@ -90,29 +91,23 @@ class RowCache:
         return hit
 
     def intersection_rows(self, S1: ConvexSet, S2: ConvexSet, clean: bool = True) -> tuple:
-        """Rows of ``S1 ∩ S2`` (intersection flag); with ``clean``, rows of one set implied by
-        the other's bounding box are dropped, then the rest are tested by LPs."""
+        """Rows of ``S1 ∩ S2`` (intersection flag), implied rows removed whatever ``clean``.
+
+        With scalar multipliers (no products) an implied row adds nothing a nonnegative
+        combination of the others cannot certify, so the bound is unchanged; removing them is
+        cheap (:func:`gcswalk.sets.intersect`) and overlaps of large regions are mostly
+        implied rows (iiwa: 19429 pooled rows on the 37 overlap edges, 5810 kept).
+        """
         key = (id(S1), id(S2), clean)
         hit = self._pair.get(key)
         if hit is None:
-            A1, b1, C1, d1, e1 = self.rows(S1, clean)
-            A2, b2, C2, d2, e2 = self.rows(S2, clean)
-            if clean and A1.shape[0] and A2.shape[0]:
-                lo1, hi1 = S1.bounding_box()
-                lo2, hi2 = S2.bounding_box()
-                lo, hi = np.maximum(lo1, lo2), np.minimum(hi1, hi2)
-                if np.all(lo <= hi):
-                    k1, k2 = ~_box_implied(A1, b1, lo, hi), ~_box_implied(A2, b2, lo, hi)
-                    A1, b1, A2, b2 = A1[k1], b1[k1], A2[k2], b2[k2]
-            A, b = np.vstack([A1, A2]), np.concatenate([b1, b2])
-            C, d = np.vstack([C1, C2]), np.concatenate([d1, d2])
-            if clean and A.shape[0]:
-                try:
-                    P = HPolytope(A, b, C, d).remove_redundant_rows()
-                    A, b = P.A, P.b
-                except Exception:  # keep the pooled rows if the LPs fail
-                    pass
-            hit = (A, b, C, d, e1 + e2)
+            try:
+                hit = _raw_rows(intersect(S1, S2))
+            except GCSModelError:  # keep the pooled rows if the reduction fails
+                A1, b1, C1, d1, e1 = self.rows(S1, clean)
+                A2, b2, C2, d2, e2 = self.rows(S2, clean)
+                hit = (np.vstack([A1, A2]), np.concatenate([b1, b2]), np.vstack([C1, C2]),
+                       np.concatenate([d1, d2]), e1 + e2)
             self._pair[key] = hit
             self._keep.append((S1, S2))
         return hit

@@ -15,7 +15,6 @@ entries of ``b`` and the terminal factor ``F`` entries of ``A`` and ``b``.
 
 from __future__ import annotations
 
-import functools
 import math
 import time
 import weakref
@@ -102,16 +101,6 @@ def _add_set(b: ConicBuilder, cols: np.ndarray, S: ConvexSet) -> None:
         b.add_ellipsoid(cols, E, c)
 
 
-@functools.lru_cache(maxsize=1024)
-def _overlap_ordered(S: ConvexSet, T: ConvexSet) -> ConvexSet:
-    return intersect(S, T)
-
-
-def _overlap(S: ConvexSet, T: ConvexSet) -> ConvexSet:
-    """``S ∩ T`` without implied rows, computed once per pair of sets (either order)."""
-    return _overlap_ordered(S, T) if id(S) <= id(T) else _overlap_ordered(T, S)
-
-
 def _add_cost_terms(b: ConicBuilder, cols: np.ndarray, terms) -> None:
     for t in terms:
         if isinstance(t, QuadraticCost):
@@ -169,7 +158,7 @@ class WalkProgram:
             cols = np.concatenate([self.iy[i - 1], self.iu[i - 1], self.iy[i]])
             if not (i == K and target_point):
                 # x_v in X_v, and in X_u with the intersection flag (implied rows removed)
-                _add_set(b, self.iy[i], _overlap(verts[i - 1].set, verts[i].set)
+                _add_set(b, self.iy[i], intersect(verts[i - 1].set, verts[i].set)
                          if e.intersect else verts[i].set)
             elif e.intersect:
                 _add_set(b, self.iy[i], verts[i - 1].set)

@@ -13,6 +13,7 @@ solver.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import math
 from collections.abc import Sequence
@@ -597,6 +598,16 @@ def intersect(*sets: ConvexSet) -> ConvexSet:
     dims = {S.dim for S in sets}
     if len(dims) != 1:
         raise GCSModelError(f"intersect: sets have different dimensions {sorted(dims)}")
+    return _intersect(tuple(sorted(sets, key=id)))
+
+
+@functools.lru_cache(maxsize=1024)
+def _intersect(sets: tuple[ConvexSet, ...]) -> ConvexSet:
+    """:func:`intersect` of sets in a canonical order, once per tuple (sets are immutable)."""
+    if len(sets) > 1 and all(isinstance(S, CartesianProduct) for S in sets):
+        layout = [tuple(f.dim for f in S.factors) for S in sets]
+        if all(lay == layout[0] for lay in layout):  # factor by factor: smaller problems
+            return CartesianProduct(*(intersect(*fs) for fs in zip(*(S.factors for S in sets))))
     A = np.vstack([S.linear_rows()[0] for S in sets])
     b = np.concatenate([S.linear_rows()[1] for S in sets])
     C = np.vstack([S.equality_rows()[0] for S in sets])
