@@ -437,7 +437,9 @@ class WalkPlanner:
             walks = self._k_walks(v)
             feasible = []
             for w in walks:
-                prog, _ = compile_walk(self.gcs, w, free_source=True, cache=self._cache)
+                # a throwaway cache: free-source programs never serve a query, and in the
+                # shared one they would evict the candidate programs queries reuse
+                prog, _ = compile_walk(self.gcs, w, free_source=True, cache={})
                 sol = prog.solve(None, None, None, settings)
                 self.table_solves += 1
                 if sol.status in Status.OK:
