@@ -7,15 +7,18 @@ from gcswalk import (
     Ellipsoid,
     GCSModelError,
     GraphOfConvexSets,
+    HPolytope,
     InfeasibleQueryError,
     Point,
     Status,
     edge_l2_distance,
     edge_squared_distance,
     solve_restriction,
+    verify_walk,
 )
 from gcswalk.problems.example1 import X_SOURCE, X_TARGET, example1
 from gcswalk.restriction import compile_walk
+from gcswalk.sets import intersect
 
 
 @pytest.mark.parametrize("segment", ["inequalities", "box"])
@@ -51,6 +54,22 @@ def test_cached_resolve_only_swaps_vectors():
     assert cached
 
 
+def test_cost_matrix_zeros_are_not_stored():
+    # an edge cost on (x_u, x_v) in R^3 that only weighs the first coordinates: the 6x6 block
+    # is mostly zero, and zeros stored in P would fill the KKT factor
+    g = GraphOfConvexSets()
+    for name in "abc":
+        g.add_vertex(name, Box(-np.ones(3), np.ones(3)))
+    cost = edge_squared_distance(3, weight=[1.0, 0.0, 0.0])
+    g.add_edge("a", "b", cost=cost)
+    g.add_edge("b", "c", cost=cost)
+    prog, _ = compile_walk(g, list("abc"))
+    P = prog.conic.P
+    assert np.all(P.data != 0)
+    # per edge: diagonal (x_u[0], x_v[0]) and their cross term; x_b[0] is shared
+    assert P.nnz == 5
+
+
 def test_dynamics_edge_variables_norm_cost_and_ellipsoid():
     g = GraphOfConvexSets()
     g.add_vertex("x0", Box([-1], [1]))
@@ -78,6 +97,42 @@ def test_intersection_flag():
     np.testing.assert_allclose(r.trajectory[1], [1, 1], atol=1e-6)
 
 
+def test_intersection_flag_compiles_the_overlap_without_implied_rows():
+    # two 40-gons overlapping in a lens: most rows of each are implied inside the other
+    def ngon(center, k=40):
+        t = 2 * np.pi * np.arange(k) / k
+        A = np.stack([np.cos(t), np.sin(t)], axis=1)
+        return HPolytope(A, np.ones(k) + A @ np.asarray(center))
+
+    g = GraphOfConvexSets()
+    g.add_vertex("a", ngon([0.0, 0.0]))
+    g.add_vertex("b", ngon([1.5, 0.0]))
+    g.add_vertex("c", Box([2.0, -1.0], [3.0, 1.0]))
+    g.add_edge("a", "b", intersect=True, cost=edge_squared_distance(2))
+    g.add_edge("b", "c", cost=edge_squared_distance(2))
+    prog, _ = compile_walk(g, list("abc"), cache={})
+    # rows: the source equalities (2), the knot in the lens, the knot in the box of c (4)
+    lens_rows = prog.conic.num_rows - 2 - 4
+    assert lens_rows < 40
+    r = solve_restriction(g, list("abc"), [-0.5, 0.3], cache={})
+    assert r.success and verify_walk(g, r).ok
+    # the knot in b also lies in a (the flag)
+    knot = r.trajectory[1]
+    assert g.vertex("a").set.contains(knot) and g.vertex("b").set.contains(knot)
+    # same optimum as the two full sets stacked by hand
+    h = GraphOfConvexSets()
+    both = intersect(g.vertex("a").set, g.vertex("b").set)
+    h.add_vertex("a", g.vertex("a").set)
+    h.add_vertex("ab", HPolytope(np.vstack([g.vertex("a").set.A, g.vertex("b").set.A]),
+                                 np.concatenate([g.vertex("a").set.b, g.vertex("b").set.b])))
+    h.add_vertex("c", g.vertex("c").set)
+    h.add_edge("a", "ab", cost=edge_squared_distance(2))
+    h.add_edge("ab", "c", cost=edge_squared_distance(2))
+    ref = solve_restriction(h, ["a", "ab", "c"], [-0.5, 0.3], cache={})
+    assert r.cost == pytest.approx(ref.cost, abs=1e-7)
+    assert both.A.shape[0] == lens_rows
+
+
 def test_query_errors_name_the_vertex():
     g = example1()
     with pytest.raises(InfeasibleQueryError, match="outside the set of vertex 's'"):
@@ -92,6 +147,36 @@ def test_query_errors_name_the_vertex():
         solve_restriction(g, list("sbt"), X_SOURCE, X_TARGET)
     with pytest.raises(GCSModelError, match="at least two"):
         solve_restriction(g, ["s"], X_SOURCE)
+
+
+def test_point_membership_tolerance_is_an_inf_norm():
+    from gcswalk.restriction import check_point
+
+    g = example1()  # s is the point X_SOURCE
+    near = np.asarray(X_SOURCE, dtype=float) + np.array([0.9e-6, 0.9e-6])  # 2-norm > tol
+    np.testing.assert_array_equal(check_point(g, "s", near, "source point"), near)
+    with pytest.raises(InfeasibleQueryError, match=r"violation 1\.1e-06"):
+        check_point(g, "s", np.asarray(X_SOURCE) + np.array([1.1e-6, 0.0]), "source point")
+    with pytest.raises(InfeasibleQueryError, match="contains NaN"):
+        check_point(g, "s", [np.nan, np.nan], "source point")
+
+
+def test_positional_result_constructors_match_the_dataclasses():
+    from dataclasses import fields
+
+    from gcswalk.results import Timings, WalkResult, make_timings, make_walk_result
+
+    t = make_timings(1.0, 2.0, 3.0, None, 4.0)
+    assert t == Timings(1.0, 2.0, 3.0, None, 4.0)
+    values = [getattr(solve_restriction(example1(), list("sabct"), X_SOURCE, X_TARGET), f.name)
+              for f in fields(WalkResult)]
+    fast, slow = make_walk_result(*values), WalkResult(*values)
+    for f in fields(WalkResult):
+        assert getattr(fast, f.name) is getattr(slow, f.name)
+    with pytest.raises(TypeError, match="all 15 fields"):
+        make_walk_result("solved")
+    with pytest.raises(AttributeError):
+        fast.cost = 0.0  # still frozen
 
 
 def test_terminal_cost():

@@ -21,6 +21,7 @@ from gcswalk.restriction import (
     _implied_rows,
     compile_walk,
 )
+from gcswalk.sets import intersect
 
 
 def reference_conic(gcs, walk, edges, *, target_point, terminal_rows, free_source,
@@ -42,13 +43,14 @@ def reference_conic(gcs, walk, edges, *, target_point, terminal_rows, free_sourc
     for i, e in enumerate(edges, start=1):
         cols = np.concatenate([iy[i - 1], iu[i - 1], iy[i]])
         if not (i == K and target_point):
-            skip = _implied_rows(e, verts[i - 1], verts[i]) if reduce and (
+            S = intersect(verts[i - 1].set, verts[i].set) if e.intersect else verts[i].set
+            skip = _implied_rows(e, verts[i - 1].set, S) if reduce and (
                 i > 1 or free_source) else None
-            _add_set(b, iy[i], verts[i].set, skip)
+            _add_set(b, iy[i], S, skip)
+        elif e.intersect:
+            _add_set(b, iy[i], verts[i - 1].set)
         if e.edge_var_set is not None:
             _add_set(b, iu[i - 1], e.edge_var_set)
-        if e.intersect:
-            _add_set(b, iy[i], verts[i - 1].set)
         G, h = e.inequality_rows()
         b.add_inequalities(cols, G, h)
         H, k = e.equality_rows(include_dynamics=True)

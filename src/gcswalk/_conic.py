@@ -72,9 +72,15 @@ _STATUS_MAP = {
 }
 
 
+#: The same map keyed by Clarabel's status objects (a lookup without ``str``).
+_STATUS_OBJECTS = {getattr(clarabel.SolverStatus, k): v for k, v in _STATUS_MAP.items()
+                   if hasattr(clarabel.SolverStatus, k)}
+
+
 def map_status(status) -> str:
     """Map a Clarabel status to a :class:`Status` string."""
-    return _STATUS_MAP.get(str(status), Status.NUMERICAL_FAILURE)
+    hit = _STATUS_OBJECTS.get(status)
+    return hit if hit is not None else _STATUS_MAP.get(str(status), Status.NUMERICAL_FAILURE)
 
 
 @dataclass(frozen=True)
@@ -88,6 +94,10 @@ class SolverSettings:
     time_limit : float
         Seconds per solve (``inf`` for none).
     verbose : bool
+    iterative_refinement : bool
+        Clarabel's iterative refinement of each KKT solve.  Off for the search's candidate
+        programs: on the iiwa lookahead programs it took 40% of the solve time and changed no
+        status, walk or cost; final solves keep it.
     """
 
     tol_gap_abs: float = 1e-8
@@ -98,6 +108,7 @@ class SolverSettings:
     max_iter: int = 200
     time_limit: float = float("inf")
     verbose: bool = False
+    iterative_refinement: bool = True
 
     def __post_init__(self) -> None:
         for name in ("tol_gap_abs", "tol_gap_rel", "tol_feas", "tol_infeas_abs", "tol_infeas_rel"):
@@ -119,6 +130,7 @@ class SolverSettings:
         s.tol_infeas_abs = self.tol_infeas_abs
         s.tol_infeas_rel = self.tol_infeas_rel
         s.max_iter = self.max_iter
+        s.iterative_refinement_enable = self.iterative_refinement
         if np.isfinite(self.time_limit):
             s.time_limit = self.time_limit
         return s
@@ -132,7 +144,7 @@ class SolverSettings:
 
 
 SDP_SETTINGS = SolverSettings(max_iter=500)
-CANDIDATE_SETTINGS = SolverSettings(1e-6, 1e-6, 1e-6, 1e-6, 1e-6, 200)
+CANDIDATE_SETTINGS = SolverSettings(1e-6, 1e-6, 1e-6, 1e-6, 1e-6, 200, iterative_refinement=False)
 FINAL_SETTINGS = SolverSettings(max_iter=200)
 
 
@@ -350,8 +362,10 @@ def _assemble(n: int, pieces, colmap: np.ndarray, colbase: np.ndarray,
         Pr = colmap[np.concatenate([p.P_rows for p in pieces]) + colbase[repP]]
         Pc = colmap[np.concatenate([p.P_cols for p in pieces]) + colbase[repP]]
         Pv = np.concatenate([p.P_vals for p in pieces])
-        upper = Pr <= Pc
-        P = _csc(Pr[upper], Pc[upper], Pv[upper], (n, n))
+        # upper triangle, structural zeros dropped: a dense cost block with mostly zero
+        # entries would otherwise fill the KKT factor (1.5x slower iiwa candidate solves)
+        keep = (Pr <= Pc) & (Pv != 0.0)
+        P = _csc(Pr[keep], Pc[keep], Pv[keep], (n, n))
     else:
         P = _csc(np.zeros(0, int), np.zeros(0, int), np.zeros(0), (n, n))
     nq = [p.q_cols.size for p in pieces]

@@ -35,8 +35,8 @@ from ._conic import (
 from .costs import NormCost, QuadraticCost
 from .errors import GCSModelError, InfeasibleQueryError
 from .graph import Edge, GraphOfConvexSets
-from .results import SearchStats, Timings, WalkResult
-from .sets import ConvexSet
+from .results import SearchStats, WalkResult, make_timings, make_walk_result
+from .sets import ConvexSet, Point, intersect
 
 __all__ = [
     "ProgramCache",
@@ -60,6 +60,12 @@ def check_point(gcs: GraphOfConvexSets, vertex: str, x, what: str, tol: float = 
     x = np.asarray(x, dtype=float)
     if x.ndim != 1:
         x = x.reshape(-1)
+    if type(S) is Point and x.size == S.dim:
+        # one dot product tests finiteness and membership (||d||_2 <= tol bounds the inf-norm);
+        # anything else, NaN included, takes the full test below for its message
+        d = x - S.p
+        if d @ d <= tol * tol:
+            return x
     if x.size != S.dim:
         raise InfeasibleQueryError(
             f"{what} has dimension {x.size}, vertex {vertex!r} has dimension {S.dim}"
@@ -136,17 +142,17 @@ def _copies(e: Edge) -> dict[int, int]:
     return out
 
 
-def _implied_rows(e: Edge, tail, head) -> np.ndarray:
-    """Mask of the linear rows of ``head``'s set implied by ``tail``'s set and ``e``'s copies.
+def _implied_rows(e: Edge, tail: ConvexSet, head: ConvexSet) -> np.ndarray:
+    """Mask of the linear rows of the head set implied by the tail set and ``e``'s copies.
 
     A head row ``a^T y_head <= beta`` whose coordinates are all copies of tail coordinates
     (equality or dynamics rows ``y_head[j] = y_tail[i]``) reads ``a'^T y_tail <= beta``; it is
     implied when the tail set has a row in the same direction with a right-hand side at least
     as tight.  Used only where the tail point is itself constrained to its whole set.
     """
-    Ah, bh = head.set.linear_rows()
+    Ah, bh = head.linear_rows()
     skip = np.zeros(Ah.shape[0], dtype=bool)
-    At, bt = tail.set.linear_rows()
+    At, bt = tail.linear_rows()
     if not Ah.shape[0] or not At.shape[0]:
         return skip
     cp = _copies(e)
@@ -205,11 +211,13 @@ class _Step:
         cols = np.concatenate([it, iu, ih])
         # the order of rows and terms is that of the step loop of the original builder
         if head_set:
-            _add_set(b, ih, head.set, _implied_rows(e, tail, head) if reduce else None)
+            # x_v in X_v, and in X_u with the intersection flag (implied rows removed)
+            S = intersect(tail.set, head.set) if e.intersect else head.set
+            _add_set(b, ih, S, _implied_rows(e, tail.set, S) if reduce else None)
+        elif e.intersect:
+            _add_set(b, ih, tail.set)
         if e.edge_var_set is not None:
             _add_set(b, iu, e.edge_var_set)
-        if e.intersect:
-            _add_set(b, ih, tail.set)
         G, h = e.inequality_rows()
         b.add_inequalities(cols, G, h)
         H, k = e.equality_rows(include_dynamics=True)
@@ -663,7 +671,8 @@ def solve_restriction(
     )
     return _result_from_solution(
         gcs, prog, sol, x_target,
-        Timings(time.perf_counter() - t0, 0.0 if cached else prog.build_time, sol.solve_time),
+        make_timings(time.perf_counter() - t0, 0.0 if cached else prog.build_time,
+                     sol.solve_time, None, None),
         _ONE_SOLVE if sol.status in Status.OK else _ONE_FAILED_SOLVE,
         overrides,
     )
@@ -676,9 +685,9 @@ def _result_from_solution(gcs, prog, sol, x_target, timings, stats, overrides=()
                           message=f"restriction along {'-'.join(prog.walk)}: {sol.status}")
     ys, us = prog.unpack(sol.x)
     costs = tuple(prog.step_costs_at(sol.x).tolist())
-    # positional (field order of WalkResult): keyword passing costs a microsecond per result
-    return WalkResult(sol.status, prog.walk, ys, us, costs, float(sum(costs)), None, False, None,
-                      timings, stats, x_target, overrides)
+    # every field in declaration order (a frozen dataclass __init__ costs a microsecond more)
+    return make_walk_result(sol.status, prog.walk, ys, us, costs, float(sum(costs)), None, False,
+                            None, timings, stats, x_target, overrides, True, "")
 
 
 def factor_psd(M: np.ndarray, where: str = "matrix", clip: float = 1e-12,
