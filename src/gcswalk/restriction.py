@@ -245,8 +245,10 @@ class _Step:
             else:
                 norms.append((np.arange(off, m), t))
         self.Q, self.q, self.c, self.norms = Q, q, c, tuple(norms)
-        Qs = sp.csr_matrix(Q)
-        self.Q_csr = (Qs.data, Qs.indices.astype(np.int64), Qs.indptr.astype(np.int64))
+        r, c_ = np.nonzero(Q)  # CSR by hand: scipy's constructor costs more than the rest
+        indptr = np.zeros(m + 1, dtype=np.int64)
+        np.cumsum(np.bincount(r, minlength=m), out=indptr[1:])
+        self.Q_csr = (Q[r, c_], c_.astype(np.int64), indptr)
 
 
 _STEPS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
