@@ -61,18 +61,13 @@ def _raw_rows(S: ConvexSet) -> tuple:
     return (A, b, C, d, tuple(S.ellipsoid_rows()))
 
 
-def _box_implied(A: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """Rows ``a x <= b`` that hold on the whole box ``[lo, hi]`` (a sufficient redundancy test)."""
-    worst = np.maximum(A * lo, A * hi).sum(axis=1)
-    return worst <= b - 1e-9 * (1.0 + np.abs(b))
-
-
 class RowCache:
     """Per-synthesis cache of set rows, optionally with redundant linear rows removed.
 
     Redundant rows only cost multipliers; they matter when pairwise products are formed
-    (``L (L - 1) / 2`` of them), so callers ask for cleaned rows (``clean=True``, one LP per
-    row, cached by set content) only for certificates with products.
+    (``L (L - 1) / 2`` of them), so callers ask for cleaned rows of single sets
+    (``clean=True``, :meth:`HPolytope.remove_redundant_rows`, cached by set content) only for
+    certificates with products.  Intersections are always cleaned (:meth:`intersection_rows`).
     """
 
     def __init__(self) -> None:
