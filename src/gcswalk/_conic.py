@@ -248,9 +248,12 @@ class ConicBuilder:
             m.append(row)
         Pr, Pc, Pv = [], [], []
         for rows, cols, M in self._P:
-            Pr.append(np.repeat(rows, len(cols)))
-            Pc.append(np.tile(cols, len(rows)))
-            Pv.append(M.ravel())
+            # structural zeros dropped once here: a dense cost block with mostly zero entries
+            # would otherwise fill the KKT factor (1.5x slower iiwa candidate solves)
+            r, c = np.nonzero(M)
+            Pr.append(rows[r])
+            Pc.append(cols[c])
+            Pv.append(M[r, c])
         qc = [cols for cols, _ in self._q]
         qv = [v for _, v in self._q]
         return ConicPiece(self.n, _cat(ar, int), _cat(ag, int), _cat(ac, int), _cat(av),
@@ -362,10 +365,8 @@ def _assemble(n: int, pieces, colmap: np.ndarray, colbase: np.ndarray,
         Pr = colmap[np.concatenate([p.P_rows for p in pieces]) + colbase[repP]]
         Pc = colmap[np.concatenate([p.P_cols for p in pieces]) + colbase[repP]]
         Pv = np.concatenate([p.P_vals for p in pieces])
-        # upper triangle, structural zeros dropped: a dense cost block with mostly zero
-        # entries would otherwise fill the KKT factor (1.5x slower iiwa candidate solves)
-        keep = (Pr <= Pc) & (Pv != 0.0)
-        P = _csc(Pr[keep], Pc[keep], Pv[keep], (n, n))
+        upper = Pr <= Pc
+        P = _csc(Pr[upper], Pc[upper], Pv[upper], (n, n))
     else:
         P = _csc(np.zeros(0, int), np.zeros(0, int), np.zeros(0), (n, n))
     nq = [p.q_cols.size for p in pieces]

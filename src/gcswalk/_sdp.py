@@ -26,7 +26,6 @@ import scipy.sparse as sp
 from ._conic import SolverSettings, map_status, svec_indices
 from ._moments import affine_hull
 from .costs import QuadraticCost
-from .errors import GCSModelError
 from .graph import Edge, GraphOfConvexSets
 from .sets import ConvexSet, intersect
 
@@ -72,7 +71,6 @@ class RowCache:
 
     def __init__(self) -> None:
         self._rows: dict[tuple[int, bool], tuple] = {}
-        self._pair: dict[tuple[int, int, bool], tuple] = {}
         self._keep: list = []
 
     def rows(self, S: ConvexSet, clean: bool = True) -> tuple:
@@ -93,19 +91,8 @@ class RowCache:
         cheap (:func:`gcswalk.sets.intersect`) and overlaps of large regions are mostly
         implied rows (iiwa: 19429 pooled rows on the 37 overlap edges, 5810 kept).
         """
-        key = (id(S1), id(S2), clean)
-        hit = self._pair.get(key)
-        if hit is None:
-            try:
-                hit = _raw_rows(intersect(S1, S2))
-            except GCSModelError:  # keep the pooled rows if the reduction fails
-                A1, b1, C1, d1, e1 = self.rows(S1, clean)
-                A2, b2, C2, d2, e2 = self.rows(S2, clean)
-                hit = (np.vstack([A1, A2]), np.concatenate([b1, b2]), np.vstack([C1, C2]),
-                       np.concatenate([d1, d2]), e1 + e2)
-            self._pair[key] = hit
-            self._keep.append((S1, S2))
-        return hit
+        # intersect() is cached per pair of sets; the rows are views of its result
+        return _raw_rows(intersect(S1, S2))
 
 
 def point_of(S: ConvexSet) -> np.ndarray:

@@ -394,7 +394,6 @@ class WalkProgram:
         colbase = np.zeros(len(pieces), dtype=np.int64)
         np.cumsum([p.ncols for p in pieces[:-1]], out=colbase[1:])
         self.conic = _assemble(n, pieces, colmap, colbase)
-        self._head_costs = tuple(v.cost for v in verts[1:])
         self._prepare_step_costs(steps, oy_l, ou_l, colmap, colbase)
         self._src_rows = None if free_source else slice(*self.conic.tags["src"][0])
         self._tgt_rows = slice(*self.conic.tags["tgt"][0]) if target_point else None
