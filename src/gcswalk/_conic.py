@@ -180,10 +180,14 @@ class ConicBuilder:
         return idx
 
     def _add(self, group: str, cols: np.ndarray, M, b, size=None, tag=None) -> None:
-        M = np.atleast_2d(np.asarray(M, dtype=float))
-        b = np.asarray(b, dtype=float).reshape(-1)
-        assert M.shape == (b.size, len(cols)), (M.shape, b.size, len(cols))
-        self._groups[group].append((np.asarray(cols, dtype=int), M, b, size, tag))
+        if type(M) is not np.ndarray or M.ndim != 2 or M.dtype != float:
+            M = np.atleast_2d(np.asarray(M, dtype=float))
+        if type(b) is not np.ndarray or b.ndim != 1 or b.dtype != float:
+            b = np.asarray(b, dtype=float).reshape(-1)
+        if type(cols) is not np.ndarray or cols.dtype != np.int64:
+            cols = np.asarray(cols, dtype=np.int64)
+        assert M.shape == (b.size, cols.size), (M.shape, b.size, cols.size)
+        self._groups[group].append((cols, M, b, size, tag))
 
     def add_equalities(self, cols, M, b, tag=None) -> None:
         """Rows ``M x[cols] = b``."""
@@ -210,12 +214,23 @@ class ConicBuilder:
         """One PSD cone in Clarabel's scaled upper-triangle (column-major) format."""
         self._add("psd", cols, M, b, size=dim, tag=tag)
 
-    def add_quadratic(self, cols, Q, q=None, c: float = 0.0) -> None:
-        """Objective term ``x^T Q x + q^T x + c`` on ``x[cols]``."""
-        cols = np.asarray(cols, dtype=int)
-        Q = np.asarray(Q, dtype=float)
-        if Q.size and np.any(Q):
-            self._P.append((cols, cols, 2.0 * Q))
+    def add_quadratic(self, cols, Q, q=None, c: float = 0.0, nonzeros=None) -> None:
+        """Objective term ``x^T Q x + q^T x + c`` on ``x[cols]``.
+
+        ``nonzeros``: ``(rows, cols, values)`` of the nonzero entries of ``Q`` when known (e.g.
+        :meth:`QuadraticCost.nonzeros`); structural zeros of ``Q`` are never stored, since a
+        dense cost block with mostly zero entries would fill the KKT factor (1.5x slower iiwa
+        candidate solves).
+        """
+        cols = np.asarray(cols, dtype=np.int64)
+        if nonzeros is None:
+            Q = np.asarray(Q, dtype=float)
+            r, k = np.nonzero(Q)
+            v = Q[r, k]
+        else:
+            r, k, v = nonzeros
+        if r.size:
+            self._P.append((cols[r], cols[k], 2.0 * v))
         if q is not None:
             self._q.append((cols, np.asarray(q, dtype=float)))
         self.constant += c
@@ -230,35 +245,37 @@ class ConicBuilder:
         A piece is immutable and can be placed into many programs at different columns with
         :func:`assemble` (e.g. one piece per edge of a walk, built once per graph).
         """
-        ar, ag, ac, av, bs, m, sizes, tags = [], [], [], [], [], [], [], []
+        ar, ac, av, bs, counts, m, sizes, tags = [], [], [], [], [], [], [], []
         for gi, group in enumerate(_GROUPS):
             row = 0
             for cols, M, b, size, tag in self._groups[group]:
-                nz = np.nonzero(M)
-                ar.append(row + nz[0])
-                ag.append(np.full(nz[0].size, gi, dtype=np.int64))
-                ac.append(cols[nz[1]])
-                av.append(M[nz])
+                r, c = np.nonzero(M)
+                ar.append(r + row if row else r)
+                ac.append(cols[c])
+                av.append(M[r, c])
                 bs.append(b)
+                counts.append(r.size)
                 if tag is not None:
                     tags.append((tag, gi, row, row + b.size))
                 if size is not None:
                     sizes.append((gi, size))
                 row += b.size
             m.append(row)
+        # the cone group of every triplet, one repeat for all blocks
+        groups = [gi for gi, group in enumerate(_GROUPS) for _ in self._groups[group]]
+        ag = np.repeat(np.array(groups, dtype=np.int64), counts) if groups else _EMPTY_INT
+        ag.flags.writeable = False
         Pr, Pc, Pv = [], [], []
-        for rows, cols, M in self._P:
-            # structural zeros dropped once here: a dense cost block with mostly zero entries
-            # would otherwise fill the KKT factor (1.5x slower iiwa candidate solves)
-            r, c = np.nonzero(M)
-            Pr.append(rows[r])
-            Pc.append(cols[c])
-            Pv.append(M[r, c])
+        for rows, cols, v in self._P:
+            Pr.append(rows)
+            Pc.append(cols)
+            Pv.append(v)
         qc = [cols for cols, _ in self._q]
         qv = [v for _, v in self._q]
-        return ConicPiece(self.n, _cat(ar, int), _cat(ag, int), _cat(ac, int), _cat(av),
-                          _cat(bs), tuple(m), tuple(sizes), tuple(tags), _cat(Pr, int),
-                          _cat(Pc, int), _cat(Pv), _cat(qc, int), _cat(qv), self.constant)
+        return ConicPiece(self.n, _cat(ar, np.int64, True), ag, _cat(ac, np.int64, True),
+                          _cat(av, float, True), _cat(bs), tuple(m), tuple(sizes), tuple(tags),
+                          _cat(Pr, np.int64, True), _cat(Pc, np.int64, True),
+                          _cat(Pv, float, True), _cat(qc, np.int64), _cat(qv), self.constant)
 
     def build(self) -> ConicProgram:
         """Assemble the sparse data; row tags map to their row ranges in ``ConicProgram.tags``."""
@@ -268,11 +285,26 @@ class ConicBuilder:
 _GROUPS = ("zero", "nonneg", "soc", "psd")
 
 
-def _cat(arrays: list, dtype=float) -> np.ndarray:
-    """Concatenation of a list of 1-D arrays (an empty array of ``dtype`` for none), read-only."""
-    out = np.concatenate(arrays).astype(dtype, copy=False) if arrays else np.zeros(0, dtype)
+def _cat(arrays: list, dtype=float, fresh: bool = False) -> np.ndarray:
+    """Concatenation of a list of 1-D arrays (an empty array of ``dtype`` for none), read-only.
+
+    ``fresh``: the arrays were made by the builder itself, so a single one is used as it is;
+    otherwise a single writable array (a caller's) is copied, so a piece never changes later.
+    """
+    if len(arrays) == 1:
+        out = arrays[0]
+        if out.dtype != dtype or (not fresh and out.flags.writeable):
+            out = np.array(out, dtype=dtype)
+    elif arrays:
+        out = np.concatenate(arrays).astype(dtype, copy=False)
+    else:
+        out = np.zeros(0, dtype)
     out.flags.writeable = False
     return out
+
+
+_EMPTY_INT = np.zeros(0, dtype=np.int64)
+_EMPTY_INT.flags.writeable = False
 
 
 class ConicPiece(NamedTuple):
@@ -352,12 +384,12 @@ def _assemble(n: int, pieces, colmap: np.ndarray, colbase: np.ndarray,
     Ac = colmap[np.concatenate([p.A_cols for p in pieces]) + colbase[rep]]
     A = _csc(Ar, Ac, np.concatenate([p.A_vals for p in pieces]), (nrows, n))
     # b: the piece's rows of each group, in group order, to their offsets
+    # (the concatenated b is piece-major: block (k, g) moves by offs[k, g] minus its start there)
     b = np.empty(nrows)
     if nrows:
-        bpart = np.repeat(np.repeat(part, 4), M.ravel())
-        bgroup = np.repeat(np.tile(np.arange(4), len(pieces)), M.ravel())
-        within = np.arange(nrows) - np.repeat((np.cumsum(M.ravel()) - M.ravel()), M.ravel())
-        b[offs[bpart, bgroup] + within] = np.concatenate([p.b for p in pieces])
+        Mf = M.ravel()
+        shift = offs.ravel() - (np.cumsum(Mf) - Mf)
+        b[np.arange(nrows) + np.repeat(shift, Mf)] = np.concatenate([p.b for p in pieces])
     # P (upper triangle of the mapped triplets) and q
     nP = [p.P_rows.size for p in pieces]
     if sum(nP):
@@ -382,8 +414,9 @@ def _assemble(n: int, pieces, colmap: np.ndarray, colbase: np.ndarray,
     if totals[1]:
         cones.append(clarabel.NonnegativeConeT(int(totals[1])))
     tags: dict[str, list[tuple[int, int]]] = {}
+    special = [(k, p) for k, p in enumerate(pieces) if p.cones or p.tags]
     for gi in (0, 1, 2, 3):
-        for k, p in enumerate(pieces):
+        for k, p in special:
             for g, size in p.cones:
                 if g == gi:
                     cones.append(_CONE_TYPES[gi](int(size)))
@@ -412,9 +445,11 @@ def _csc(rows: np.ndarray, cols: np.ndarray, vals: np.ndarray, shape) -> sp.csc_
         r, c = key % max(m, 1), key // max(m, 1)
     else:
         data, r, c = np.zeros(0), rows, cols
-    indptr = np.zeros(n + 1, dtype=np.int64)
+    # 32-bit indices when they fit: scipy would otherwise downcast them itself (twice the time)
+    itype = np.int32 if max(m, n, rows.size) < 2**31 - 1 else np.int64
+    indptr = np.zeros(n + 1, dtype=itype)
     np.cumsum(np.bincount(c, minlength=n), out=indptr[1:])
-    return sp.csc_matrix((data, r, indptr), shape=shape)
+    return sp.csc_matrix((data, r.astype(itype), indptr), shape=shape)
 
 
 class ConicProgram:

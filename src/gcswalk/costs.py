@@ -98,6 +98,17 @@ class QuadraticCost:
         M[1:, 1:] = self.Q
         return M
 
+    def nonzeros(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Rows, columns and values of the nonzero entries of ``Q`` (computed once, read-only)."""
+        got = self.__dict__.get("_nonzeros")
+        if got is None:
+            r, c = np.nonzero(self.Q)
+            got = (r, c, self.Q[r, c])
+            for a in got:
+                a.setflags(write=False)
+            self.__dict__["_nonzeros"] = got
+        return got
+
     def __call__(self, z) -> float:
         z = np.asarray(z, dtype=float).reshape(-1)
         return float(z @ self.Q @ z + self.q @ z + self.c)

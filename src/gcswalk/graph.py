@@ -24,6 +24,12 @@ from .sets import ConvexSet
 __all__ = ["Dynamics", "Edge", "GraphOfConvexSets", "Vertex"]
 
 
+def _read_only(arrays: tuple[np.ndarray, ...]) -> tuple[np.ndarray, ...]:
+    for a in arrays:
+        a.setflags(write=False)
+    return arrays
+
+
 def _mat(where: str, name: str, a, rows: int | None, cols: int) -> np.ndarray:
     m = np.array(a, dtype=float)
     if m.ndim == 1 and rows is not None and m.size == rows * cols:
@@ -136,18 +142,30 @@ class Edge:
     def inequality_rows(self) -> tuple[np.ndarray, np.ndarray]:
         """User inequalities ``G z <= h`` (possibly zero rows)."""
         if self.G is None:
-            return np.zeros((0, self.z_dim)), np.zeros(0)
+            got = self.__dict__.get("_rows_ineq")
+            if got is None:
+                got = self.__dict__["_rows_ineq"] = _read_only(
+                    (np.zeros((0, self.z_dim)), np.zeros(0)))
+            return got
         return self.G, self.h
 
     def equality_rows(self, include_dynamics: bool = True) -> tuple[np.ndarray, np.ndarray]:
-        """User equalities ``H z = k``, followed by the dynamics rows if requested."""
-        H = [np.zeros((0, self.z_dim)) if self.H is None else self.H]
-        k = [np.zeros(0) if self.k is None else self.k]
+        """User equalities ``H z = k``, followed by the dynamics rows if requested (read-only)."""
+        key = "_rows_eq_dyn" if include_dynamics else "_rows_eq"
+        got = self.__dict__.get(key)
+        if got is None:  # computed once per edge (the edge is frozen)
+            got = self.__dict__[key] = _read_only(self._equality_rows(include_dynamics))
+        return got
+
+    def _equality_rows(self, include_dynamics: bool) -> tuple[np.ndarray, np.ndarray]:
+        parts = [] if self.H is None else [(self.H, self.k)]
         if include_dynamics and self.dynamics is not None:
-            Hd, kd = self.dynamics_rows()
-            H.append(Hd)
-            k.append(kd)
-        return np.vstack(H), np.concatenate(k)
+            parts.append(self.dynamics_rows())
+        if not parts:
+            return np.zeros((0, self.z_dim)), np.zeros(0)
+        if len(parts) == 1:
+            return parts[0][0].copy(), np.array(parts[0][1], dtype=float)
+        return np.vstack([H for H, _ in parts]), np.concatenate([k for _, k in parts])
 
     def dynamics_rows(self) -> tuple[np.ndarray, np.ndarray]:
         """The dynamics as rows ``x_v[I] - A x_u - B u_e = c`` of ``H z = k``."""

@@ -22,7 +22,6 @@ from collections import OrderedDict
 from collections.abc import Sequence
 
 import numpy as np
-import scipy.sparse as sp
 
 from ._conic import (
     FINAL_SETTINGS,
@@ -115,7 +114,7 @@ def _add_set(b: ConicBuilder, cols: np.ndarray, S: ConvexSet,
 def _add_cost_terms(b: ConicBuilder, cols: np.ndarray, terms) -> None:
     for t in terms:
         if isinstance(t, QuadraticCost):
-            b.add_quadratic(cols, t.Q, t.q, t.c)
+            b.add_quadratic(cols, t.Q, t.q, t.c, nonzeros=t.nonzeros())
         elif isinstance(t, NormCost):
             (tau,) = b.add_variables(1)
             m = t.A.shape[0]
@@ -130,9 +129,11 @@ def _add_cost_terms(b: ConicBuilder, cols: np.ndarray, terms) -> None:
 
 def _copies(e: Edge) -> dict[int, int]:
     """Head coordinates ``j`` that edge ``e`` sets equal to a tail coordinate ``i``: {j: i}."""
+    out: dict[int, int] = {}
+    if e.H is None and e.dynamics is None:
+        return out
     H, k = e.equality_rows(include_dynamics=True)
     nt, d = e.n_tail, e.edge_var_dim
-    out: dict[int, int] = {}
     for row, rhs in zip(H, k):
         nz = np.flatnonzero(row)
         if rhs != 0.0 or nz.size != 2 or not (nz[0] < nt <= nt + d <= nz[1]):
@@ -150,13 +151,13 @@ def _implied_rows(e: Edge, tail: ConvexSet, head: ConvexSet) -> np.ndarray:
     implied when the tail set has a row in the same direction with a right-hand side at least
     as tight.  Used only where the tail point is itself constrained to its whole set.
     """
+    cp = _copies(e)
     Ah, bh = head.linear_rows()
     skip = np.zeros(Ah.shape[0], dtype=bool)
-    At, bt = tail.linear_rows()
-    if not Ah.shape[0] or not At.shape[0]:
+    if not cp or not Ah.shape[0]:
         return skip
-    cp = _copies(e)
-    if not cp:
+    At, bt = tail.linear_rows()
+    if not At.shape[0]:
         return skip
     j = np.fromiter(cp.keys(), dtype=np.int64)
     M = np.zeros((Ah.shape[1], At.shape[1]))  # head coordinate j -> tail coordinate cp[j]
@@ -188,7 +189,7 @@ class _Step:
 
     __slots__ = (
         "Q",
-        "Q_csr",
+        "Q_nz",
         "c",
         "d",
         "head",
@@ -207,8 +208,8 @@ class _Step:
         nt, d, nh = tail.dim, e.edge_var_dim, head.dim
         self.nt, self.d, self.nh = nt, d, nh
         b = ConicBuilder()
-        it, iu, ih = b.add_variables(nt), b.add_variables(d), b.add_variables(nh)
-        cols = np.concatenate([it, iu, ih])
+        cols = b.add_variables(nt + d + nh)
+        iu, ih = cols[nt : nt + d], cols[nt + d :]
         # the order of rows and terms is that of the step loop of the original builder
         if head_set:
             # x_v in X_v, and in X_u with the intersection flag (implied rows removed)
@@ -228,6 +229,12 @@ class _Step:
         self.naux = b.n - cols.size
         # true step cost: quadratic terms summed into one block, norm terms kept
         m = cols.size
+        quad = [t for t in e.cost if isinstance(t, QuadraticCost)]
+        if len(quad) == len(e.cost) == 1 and not head.cost:  # the common case, no copy
+            t = quad[0]
+            self.Q, self.q, self.c, self.norms = t.Q, t.q, t.c, ()
+            self.Q_nz = t.nonzeros()
+            return
         Q, q, c, norms = np.zeros((m, m)), np.zeros(m), 0.0, []
         off = m - nh
         for t in e.cost:
@@ -245,10 +252,8 @@ class _Step:
             else:
                 norms.append((np.arange(off, m), t))
         self.Q, self.q, self.c, self.norms = Q, q, c, tuple(norms)
-        r, c_ = np.nonzero(Q)  # CSR by hand: scipy's constructor costs more than the rest
-        indptr = np.zeros(m + 1, dtype=np.int64)
-        np.cumsum(np.bincount(r, minlength=m), out=indptr[1:])
-        self.Q_csr = (Q[r, c_], c_.astype(np.int64), indptr)
+        r, c_ = np.nonzero(Q)
+        self.Q_nz = (r, c_, Q[r, c_])
 
 
 _STEPS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -462,17 +467,15 @@ class WalkProgram:
             Qbd = np.zeros((size, size))
             for s0, m, st in zip(starts.tolist(), ms, steps):
                 Qbd[s0 : s0 + m, s0 : s0 + m] = st.Q
-        else:  # block-diagonal CSR straight from the steps' CSR parts
-            data = np.concatenate([st.Q_csr[0] for st in steps])
-            nnz = [st.Q_csr[0].size for st in steps]
-            indices = np.concatenate([st.Q_csr[1] for st in steps]) + np.repeat(starts, nnz)
-            nnz_off = np.zeros(K, dtype=np.int64)
-            np.cumsum(nnz[:-1], out=nnz_off[1:])
-            indptr = np.concatenate(
-                [st.Q_csr[2][:-1] + o for st, o in zip(steps, nnz_off.tolist())] + [[sum(nnz)]]
-            )
-            Qbd = sp.csr_matrix((data, indices, indptr), shape=(size, size))
-        self._ce_Q = Qbd
+            self._ce_Q = Qbd
+        else:  # the steps' nonzeros as triplets on the stacked vector, summed by one bincount
+            self._ce_Q = None
+            nnz = [st.Q_nz[0].size for st in steps]
+            shift = np.repeat(starts, nnz)
+            self._ce_R = np.concatenate([st.Q_nz[0] for st in steps]) + shift
+            self._ce_C = np.concatenate([st.Q_nz[1] for st in steps]) + shift
+            self._ce_V = np.concatenate([st.Q_nz[2] for st in steps])
+            self._ce_T = np.repeat(np.arange(K), nnz)
         self._ce_q = np.concatenate([st.q for st in steps])
         self._ce_c = np.array([st.c for st in steps])
         self._ce_starts = starts
@@ -485,10 +488,16 @@ class WalkProgram:
     def step_costs_at(self, x: np.ndarray) -> np.ndarray:
         """Per-step true costs (edge plus head vertex) at a raw solution vector ``x``."""
         xs = x[self._ce_idx]
-        v = self._ce_Q @ xs
-        v += self._ce_q
-        v *= xs
-        out = np.add.reduceat(v, self._ce_starts)
+        if self._ce_Q is not None:
+            v = self._ce_Q @ xs
+            v += self._ce_q
+            v *= xs
+            out = np.add.reduceat(v, self._ce_starts)
+        else:
+            v = self._ce_V * xs[self._ce_R]
+            v *= xs[self._ce_C]
+            out = np.add.reduceat(self._ce_q * xs, self._ce_starts)
+            out += np.bincount(self._ce_T, weights=v, minlength=out.size)
         out += self._ce_c
         for step, cols, t in self._ce_norms:
             out[step] += t(x[cols])

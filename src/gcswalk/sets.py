@@ -292,14 +292,26 @@ class Box(ConvexSet):
                 f"Box is empty: lo[{i}] = {self.lo[i]} > hi[{i}] = {self.hi[i]}"
             )
         self._fixed = self.lo == self.hi
+        self._any_fixed = bool(self._fixed.any())
 
     def linear_rows(self):
-        free = ~self._fixed
-        eye = np.eye(self.dim)[free]
-        return np.vstack([eye, -eye]), np.concatenate([self.hi[free], -self.lo[free]])
+        if not self._any_fixed:
+            eye = np.eye(self.dim)
+            return np.concatenate([eye, -eye]), np.concatenate([self.hi, -self.lo])
+        free = np.flatnonzero(~self._fixed)
+        k = free.size
+        A = np.zeros((2 * k, self.dim))
+        A[np.arange(k), free] = 1.0
+        A[np.arange(k, 2 * k), free] = -1.0
+        return A, np.concatenate([self.hi[free], -self.lo[free]])
 
     def equality_rows(self):
-        return np.eye(self.dim)[self._fixed], self.lo[self._fixed].copy()
+        if not self._any_fixed:
+            return np.zeros((0, self.dim)), np.zeros(0)
+        fixed = np.flatnonzero(self._fixed)
+        C = np.zeros((fixed.size, self.dim))
+        C[np.arange(fixed.size), fixed] = 1.0
+        return C, self.lo[fixed]
 
     @property
     def is_point(self) -> bool:
