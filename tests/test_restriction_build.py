@@ -134,8 +134,8 @@ def test_stitched_build_equals_the_plain_builder(graph):
                         g, walk, edges, target_point=target_point,
                         terminal_rows=terminal_rows, free_source=free_source)
                     assert_same_program(prog.conic, ref)
-                    assert [list(i) for i in prog.iy] == [list(i) for i in iy]
-                    assert [list(i) for i in prog.iu] == [list(i) for i in iu]
+                    assert [list(range(s.start, s.stop)) for s in prog.iy] == [list(i) for i in iy]
+                    assert [list(range(s.start, s.stop)) for s in prog.iu] == [list(i) for i in iu]
                     # the per-step true costs agree with the edge and vertex cost terms
                     x = rng.normal(size=ref.num_variables)
                     want = [g.edge(walk[i], walk[i + 1]).cost_value(
@@ -152,10 +152,11 @@ def test_terminal_positions_address_the_placeholder_block():
                        terminal_rows=2)
     A = prog.conic.A
     lo, hi = prog.conic.tags["J"][0]
-    pos = prog._J_pos_flat.reshape(hi - lo, len(prog.iy[-1]))
+    last = range(prog.iy[-1].start, prog.iy[-1].stop)
+    pos = prog._J_pos_flat.reshape(hi - lo, len(last))
     dense = A.toarray()
     for r in range(hi - lo):
-        for j, col in enumerate(prog.iy[-1]):
+        for j, col in enumerate(last):
             assert A.indices[pos[r, j]] == lo + r
             assert A.data[pos[r, j]] == dense[lo + r, col] == 1.0
 

@@ -81,17 +81,16 @@ def check_point(gcs: GraphOfConvexSets, vertex: str, x, what: str, tol: float = 
     return x
 
 
-def _unpacker(blocks: list[np.ndarray]):
-    """A function ``x -> tuple(x[i] for i in blocks)`` for blocks of contiguous indices.
+def _unpacker(blocks: list[slice]):
+    """A function ``x -> tuple(x[s] for s in blocks)`` for slices of the solution vector.
 
-    Slices are cheaper than index arrays; when every block is empty (no edge variables) the
-    result is one shared read-only empty array per block.
+    When every block is empty (no edge variables) the result is one shared read-only empty
+    array per block.
     """
-    if all(i.size == 0 for i in blocks):
+    if all(s.start == s.stop for s in blocks):
         empties = (_EMPTY,) * len(blocks)
         return lambda x: empties
-    slices = [slice(int(i[0]), int(i[0]) + i.size) if i.size else slice(0, 0) for i in blocks]
-    return lambda x: tuple([x[s] for s in slices])
+    return lambda x: tuple([x[s] for s in blocks])
 
 
 _EMPTY = np.empty(0)
@@ -330,7 +329,8 @@ class WalkProgram:
     of ``X_{w_i}`` that the edge's copies make identical to rows of ``X_{w_{i-1}}`` are left
     out when ``y_{i-1}`` is itself constrained to ``X_{w_{i-1}}`` (every step but a first one
     from a fixed source): the feasible set and the optimum are unchanged, the program is
-    smaller (about half the rows on the skill-chaining graph).
+    smaller (about half the rows on the skill-chaining graph).  ``iy[i]`` and ``iu[i]`` are
+    the slices of the solution vector holding ``y_i`` and ``u_{i+1}``.
     """
 
     def __init__(
@@ -364,8 +364,8 @@ class WalkProgram:
         np.cumsum(nu, out=ou[1:])
         ou += oy[-1]
         oy_l, ou_l = oy.tolist(), ou.tolist()
-        self.iy = [np.arange(oy_l[i], oy_l[i + 1]) for i in range(K + 1)]
-        self.iu = [np.arange(ou_l[i], ou_l[i + 1]) for i in range(K)]
+        self.iy = [slice(oy_l[i], oy_l[i + 1]) for i in range(K + 1)]
+        self.iu = [slice(ou_l[i], ou_l[i + 1]) for i in range(K)]
         self._y_unpack = _unpacker(self.iy)
         self._u_unpack = _unpacker(self.iu)
         n = ou_l[-1]
@@ -387,10 +387,8 @@ class WalkProgram:
             pieces.append(_fixed_piece("tgt", nK))
             starts.append(oy_l[K])
             lengths.append(nK)
-        self.is_ = None
         if terminal_rows:
             r = terminal_rows
-            self.is_ = np.arange(n, n + r)
             pieces.append(_fixed_piece("J", nK, r))
             starts += [n, oy_l[K]]
             lengths += [r, nK]
@@ -405,7 +403,8 @@ class WalkProgram:
         if terminal_rows:
             lo, hi = self.conic.tags["J"][0]
             self._J_rows = slice(lo, hi)
-            self._J_pos_flat = _data_positions(self.conic.A, np.arange(lo, hi), self.iy[K]).ravel()
+            self._J_pos_flat = _data_positions(self.conic.A, np.arange(lo, hi),
+                                               np.arange(oy_l[K], oy_l[K + 1])).ravel()
         self.build_time = time.perf_counter() - t0
 
     @property
@@ -434,7 +433,7 @@ class WalkProgram:
             b[self._tgt_rows] = x_target
         values = None
         if self.terminal_rows:
-            if F is None or F.shape != (self.terminal_rows, 1 + len(self.iy[-1])):
+            if F is None or F.shape != (self.terminal_rows, 1 + self.iy[-1].stop - self.iy[-1].start):
                 raise GCSModelError("terminal factor F has the wrong shape")
             b[self._J_rows] = F[:, 0]
             values = (self._J_pos_flat, -F[:, 1:].ravel())
