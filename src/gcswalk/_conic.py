@@ -245,7 +245,7 @@ class ConicBuilder:
         A piece is immutable and can be placed into many programs at different columns with
         :func:`assemble` (e.g. one piece per edge of a walk, built once per graph).
         """
-        ar, ac, av, bs, counts, m, sizes, tags = [], [], [], [], [], [], [], []
+        ar, ac, av, bs, counts, m, sizes, tags = [], [], [], [], [0, 0, 0, 0], [], [], []
         for gi, group in enumerate(_GROUPS):
             row = 0
             for cols, M, b, size, tag in self._groups[group]:
@@ -254,16 +254,14 @@ class ConicBuilder:
                 ac.append(cols[c])
                 av.append(M[r, c])
                 bs.append(b)
-                counts.append(r.size)
+                counts[gi] += r.size
                 if tag is not None:
                     tags.append((tag, gi, row, row + b.size))
                 if size is not None:
                     sizes.append((gi, size))
                 row += b.size
             m.append(row)
-        # the cone group of every triplet, one repeat for all blocks
-        groups = [gi for gi, group in enumerate(_GROUPS) for _ in self._groups[group]]
-        ag = np.repeat(np.array(groups, dtype=np.int64), counts) if groups else _EMPTY_INT
+        ag = np.repeat(_GROUP_IDS, counts)  # the cone group of every triplet
         ag.flags.writeable = False
         Pr, Pc, Pv = [], [], []
         for rows, cols, v in self._P:
@@ -303,8 +301,7 @@ def _cat(arrays: list, dtype=float, fresh: bool = False) -> np.ndarray:
     return out
 
 
-_EMPTY_INT = np.zeros(0, dtype=np.int64)
-_EMPTY_INT.flags.writeable = False
+_GROUP_IDS = np.arange(4, dtype=np.int64)
 
 
 class ConicPiece(NamedTuple):

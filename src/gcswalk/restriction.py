@@ -15,6 +15,7 @@ entries of ``b`` and the terminal factor ``F`` entries of ``A`` and ``b``.
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 import weakref
@@ -101,7 +102,7 @@ def _add_set(b: ConicBuilder, cols: np.ndarray, S: ConvexSet,
              skip: np.ndarray | None = None) -> None:
     """Rows of ``S`` on ``cols``; ``skip`` masks linear rows to leave out (implied elsewhere)."""
     A, rhs = S.linear_rows()
-    if skip is not None and skip.any():
+    if skip is not None:
         A, rhs = A[~skip], rhs[~skip]
     b.add_inequalities(cols, A, rhs)
     C, d = S.equality_rows()
@@ -142,22 +143,23 @@ def _copies(e: Edge) -> dict[int, int]:
     return out
 
 
-def _implied_rows(e: Edge, tail: ConvexSet, head: ConvexSet) -> np.ndarray:
+def _implied_rows(e: Edge, tail: ConvexSet, head: ConvexSet) -> np.ndarray | None:
     """Mask of the linear rows of the head set implied by the tail set and ``e``'s copies.
 
     A head row ``a^T y_head <= beta`` whose coordinates are all copies of tail coordinates
     (equality or dynamics rows ``y_head[j] = y_tail[i]``) reads ``a'^T y_tail <= beta``; it is
     implied when the tail set has a row in the same direction with a right-hand side at least
     as tight.  Used only where the tail point is itself constrained to its whole set.
+    ``None`` when no row is implied.
     """
     cp = _copies(e)
+    if not cp:
+        return None
     Ah, bh = head.linear_rows()
-    skip = np.zeros(Ah.shape[0], dtype=bool)
-    if not cp or not Ah.shape[0]:
-        return skip
     At, bt = tail.linear_rows()
-    if not At.shape[0]:
-        return skip
+    if not Ah.shape[0] or not At.shape[0]:
+        return None
+    skip = np.zeros(Ah.shape[0], dtype=bool)
     j = np.fromiter(cp.keys(), dtype=np.int64)
     M = np.zeros((Ah.shape[1], At.shape[1]))  # head coordinate j -> tail coordinate cp[j]
     M[j, np.fromiter(cp.values(), dtype=np.int64)] = 1.0
@@ -166,7 +168,7 @@ def _implied_rows(e: Edge, tail: ConvexSet, head: ConvexSet) -> np.ndarray:
     nonzero = Ah != 0
     cand = np.flatnonzero(nonzero.any(axis=1) & ~nonzero[:, ~copied].any(axis=1))
     if cand.size == 0:
-        return skip
+        return None
     Am = Ah[cand] @ M  # the candidate head rows as rows on the tail point
     na = np.linalg.norm(Am, axis=1)
     nt = np.linalg.norm(At, axis=1)
@@ -175,7 +177,7 @@ def _implied_rows(e: Edge, tail: ConvexSet, head: ConvexSet) -> np.ndarray:
                       <= 1e-12, axis=2)
         tight = (bt / nt)[None, :] <= (bh[cand] / na)[:, None] + 1e-12
     skip[cand] = np.any(same & tight, axis=1)
-    return skip
+    return skip if skip.any() else None
 
 
 class _Step:
@@ -357,13 +359,9 @@ class WalkProgram:
                        i > 0 or free_source)
                  for i, e in enumerate(self.edges)]
         ny = [v.dim for v in verts]
-        nu = [st.d for st in steps]
-        oy = np.zeros(K + 2, dtype=np.int64)
-        np.cumsum(ny, out=oy[1:])
-        ou = np.zeros(K + 1, dtype=np.int64)
-        np.cumsum(nu, out=ou[1:])
-        ou += oy[-1]
-        oy_l, ou_l = oy.tolist(), ou.tolist()
+        # offsets of y_0..y_K and u_1..u_K (plain Python: a few dozen small integers)
+        oy_l = [0, *itertools.accumulate(ny)]
+        ou_l = list(itertools.accumulate([st.d for st in steps], initial=oy_l[-1]))
         self.iy = [slice(oy_l[i], oy_l[i + 1]) for i in range(K + 1)]
         self.iu = [slice(ou_l[i], ou_l[i + 1]) for i in range(K)]
         self._y_unpack = _unpacker(self.iy)
@@ -394,8 +392,8 @@ class WalkProgram:
             lengths += [r, nK]
             n += r
         colmap = _ranges(starts, lengths)
-        colbase = np.zeros(len(pieces), dtype=np.int64)
-        np.cumsum([p.ncols for p in pieces[:-1]], out=colbase[1:])
+        colbase = np.array([0, *itertools.accumulate([p.ncols for p in pieces[:-1]])],
+                           dtype=np.int64)
         self.conic = _assemble(n, pieces, colmap, colbase)
         self._prepare_step_costs(steps, oy_l, ou_l, colmap, colbase)
         self._src_rows = None if free_source else slice(*self.conic.tags["src"][0])
@@ -459,9 +457,8 @@ class WalkProgram:
         ms = [st.nt + st.d + st.nh for st in steps]
         self._ce_idx = _ranges([x for i in range(K) for x in (oy[i], ou[i], oy[i + 1])],
                                [x for st in steps for x in (st.nt, st.d, st.nh)])
-        starts = np.zeros(K, dtype=np.int64)
-        np.cumsum(ms[:-1], out=starts[1:])
-        size = int(sum(ms))
+        starts = np.array([0, *itertools.accumulate(ms[:-1])], dtype=np.int64)
+        size = sum(ms)
         if size <= 32:
             Qbd = np.zeros((size, size))
             for s0, m, st in zip(starts.tolist(), ms, steps):
