@@ -431,7 +431,8 @@ class WalkProgram:
             b[self._tgt_rows] = x_target
         values = None
         if self.terminal_rows:
-            if F is None or F.shape != (self.terminal_rows, 1 + self.iy[-1].stop - self.iy[-1].start):
+            last = self.iy[-1]
+            if F is None or F.shape != (self.terminal_rows, 1 + last.stop - last.start):
                 raise GCSModelError("terminal factor F has the wrong shape")
             b[self._J_rows] = F[:, 0]
             values = (self._J_pos_flat, -F[:, 1:].ravel())
