@@ -18,6 +18,7 @@ from gcswalk.restriction import (
     WalkProgram,
     _add_cost_terms,
     _add_set,
+    _copies,
     _implied_rows,
     compile_walk,
 )
@@ -129,12 +130,13 @@ def test_stitched_build_equals_the_plain_builder(graph):
             for terminal_rows in (0, 3):
                 for free_source in (False, True):
                     prog = WalkProgram(g, walk, edges, target_point=target_point,
-                                       terminal_rows=terminal_rows, free_source=free_source)
+                                       terminal_rows=terminal_rows, free_source=free_source,
+                                       substitute=False)
                     ref, iy, iu = reference_conic(
                         g, walk, edges, target_point=target_point,
                         terminal_rows=terminal_rows, free_source=free_source)
                     assert_same_program(prog.conic, ref)
-                    assert [list(range(s.start, s.stop)) for s in prog.iy] == [list(i) for i in iy]
+                    assert [list(i) for i in prog.iy] == [list(i) for i in iy]
                     assert [list(range(s.start, s.stop)) for s in prog.iu] == [list(i) for i in iu]
                     # the per-step true costs agree with the edge and vertex cost terms
                     x = rng.normal(size=ref.num_variables)
@@ -152,7 +154,7 @@ def test_terminal_positions_address_the_placeholder_block():
                        terminal_rows=2)
     A = prog.conic.A
     lo, hi = prog.conic.tags["J"][0]
-    last = range(prog.iy[-1].start, prog.iy[-1].stop)
+    last = prog.iy[-1]
     pos = prog._J_pos_flat.reshape(hi - lo, len(last))
     dense = A.toarray()
     for r in range(hi - lo):
@@ -233,8 +235,8 @@ def test_left_out_rows_are_implied_on_skill_chaining():
         x0 = inst.initial_state()
         edges = g.walk_edges(walk)
         prog = WalkProgram(g, walk, edges, target_point=False)
-        full, iy, _ = reference_conic(g, walk, edges, target_point=False, terminal_rows=0,
-                                      free_source=False, reduce=False)
+        full, _, _ = reference_conic(g, walk, edges, target_point=False, terminal_rows=0,
+                                     free_source=False, reduce=False)
         dropped += full.num_rows - prog.conic.num_rows
         sol = prog.solve(x0, settings=FINAL_SETTINGS)
         b = full.b.copy()
@@ -244,8 +246,54 @@ def test_left_out_rows_are_implied_on_skill_chaining():
         if sol.status in Status.OK:
             checked += 1
             assert sol.objective == pytest.approx(ref.objective, abs=1e-6, rel=1e-6)
-            for v, idx in zip(walk, iy):
-                assert g.vertex(v).set._violation(sol.x[idx]) <= 1e-6
+            for v, y in zip(walk, prog.unpack(sol.x)[0]):
+                assert g.vertex(v).set._violation(y) <= 1e-6
         else:
             infeasible += 1
     assert checked >= 10 and infeasible >= 10 and dropped > 0
+
+
+def test_substituted_copies_give_the_same_program_optimum():
+    # copied head coordinates as the tail's columns: fewer variables and rows, same optimum,
+    # same points (the walks end where two head coordinates copy one tail coordinate, so the
+    # terminal factor's columns are merged there)
+    from gcswalk._conic import FINAL_SETTINGS, Status
+
+    g = skill_chaining.build_skill_chaining_graph()
+    insts = skill_chaining.random_instances(4, 0)
+    rng = np.random.default_rng(5)
+    checked = merged = 0
+    for k in range(40):
+        inst = insts[k % len(insts)]
+        walk = [inst.source_vertex()]
+        for _ in range(int(rng.integers(1, 8))):
+            nxt = [v for v in g.successors(walk[-1]) if v != skill_chaining.TARGET]
+            walk.append(nxt[rng.integers(len(nxt))])
+        walk = tuple(walk)
+        edges = g.walk_edges(walk)
+        x0 = inst.initial_state()
+        n = g.vertex(walk[-1]).dim
+        Fm = rng.normal(size=(3, n + 1)) * 0.3
+        sub = WalkProgram(g, walk, edges, target_point=False, terminal_rows=3)
+        full = WalkProgram(g, walk, edges, target_point=False, terminal_rows=3,
+                           substitute=False)
+        assert sub.conic.num_variables < full.conic.num_variables
+        assert sub.conic.num_rows < full.conic.num_rows
+        merged += sub._J_merge is not None
+        a = sub.solve(x0, F=Fm, settings=FINAL_SETTINGS)
+        b = full.solve(x0, F=Fm, settings=FINAL_SETTINGS)
+        assert (a.status in Status.OK) == (b.status in Status.OK), walk
+        if a.status not in Status.OK:
+            continue
+        checked += 1
+        assert a.objective == pytest.approx(b.objective, abs=1e-6, rel=1e-6)
+        ya = sub.unpack(a.x)[0]
+        for v, y in zip(walk, ya):
+            assert g.vertex(v).set._violation(y) <= 1e-6
+        np.testing.assert_allclose(sub.step_costs_at(a.x).sum(), full.step_costs_at(b.x).sum(),
+                                   rtol=1e-6, atol=1e-6)
+        # the substituted points satisfy every copy exactly
+        for e, y0, y1 in zip(edges, ya, ya[1:]):
+            for j, i in _copies(e).items():
+                assert y1[j] == y0[i]
+    assert checked >= 10 and merged >= 1

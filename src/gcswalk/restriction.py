@@ -82,13 +82,13 @@ def check_point(gcs: GraphOfConvexSets, vertex: str, x, what: str, tol: float = 
     return x
 
 
-def _unpacker(blocks: list[slice]):
-    """A function ``x -> tuple(x[s] for s in blocks)`` for slices of the solution vector.
+def _unpacker(blocks: list):
+    """A function ``x -> tuple(x[s] for s in blocks)`` for slices or index arrays of ``x``.
 
-    When every block is empty (no edge variables) the result is one shared read-only empty
-    array per block.
+    When every block is an empty slice (no edge variables) the result is one shared read-only
+    empty array per block.
     """
-    if all(s.start == s.stop for s in blocks):
+    if all(type(s) is slice and s.start == s.stop for s in blocks):
         empties = (_EMPTY,) * len(blocks)
         return lambda x: empties
     return lambda x: tuple([x[s] for s in blocks])
@@ -127,20 +127,31 @@ def _add_cost_terms(b: ConicBuilder, cols: np.ndarray, terms) -> None:
             raise GCSModelError(f"unsupported cost term {t!r}")
 
 
+def _copy_rows(e: Edge) -> tuple[tuple[int, int, int], ...]:
+    """``(row, j, i)`` for each equality or dynamics row of ``e`` reading ``y_head[j] = y_tail[i]``.
+
+    Rows index :meth:`Edge.equality_rows` (dynamics included).  Computed once per edge.
+    """
+    got = _COPY_ROWS.get(e)
+    if got is not None:
+        return got
+    out = []
+    if e.H is not None or e.dynamics is not None:
+        H, k = e.equality_rows(include_dynamics=True)
+        nt, d = e.n_tail, e.edge_var_dim
+        for r, (row, rhs) in enumerate(zip(H, k)):
+            nz = np.flatnonzero(row)
+            if rhs != 0.0 or nz.size != 2 or not (nz[0] < nt <= nt + d <= nz[1]):
+                continue
+            if row[nz[0]] == -row[nz[1]]:
+                out.append((r, int(nz[1] - nt - d), int(nz[0])))
+    got = _COPY_ROWS[e] = tuple(out)
+    return got
+
+
 def _copies(e: Edge) -> dict[int, int]:
     """Head coordinates ``j`` that edge ``e`` sets equal to a tail coordinate ``i``: {j: i}."""
-    out: dict[int, int] = {}
-    if e.H is None and e.dynamics is None:
-        return out
-    H, k = e.equality_rows(include_dynamics=True)
-    nt, d = e.n_tail, e.edge_var_dim
-    for row, rhs in zip(H, k):
-        nz = np.flatnonzero(row)
-        if rhs != 0.0 or nz.size != 2 or not (nz[0] < nt <= nt + d <= nz[1]):
-            continue
-        if row[nz[0]] == -row[nz[1]]:
-            out[int(nz[1] - nt - d)] = int(nz[0])
-    return out
+    return {j: i for _, j, i in _copy_rows(e)}
 
 
 def _implied_rows(e: Edge, tail: ConvexSet, head: ConvexSet) -> np.ndarray | None:
@@ -181,11 +192,15 @@ def _implied_rows(e: Edge, tail: ConvexSet, head: ConvexSet) -> np.ndarray | Non
 
 
 class _Step:
-    """One step of a walk compiled once per (edge, end vertices, head-set flag) and reused.
+    """One step of a walk compiled once per (edge, end vertices, flags) and reused.
 
-    ``piece`` holds the step's rows and objective in local columns ``(y_tail, u, y_head, aux)``
-    (aux: epigraph variables of norm costs); the rest is its true cost (edge plus head vertex)
-    for :meth:`WalkProgram.step_costs_at`.
+    ``piece`` holds the step's rows and objective in local columns ``(y_tail, u, free, aux)``:
+    with ``substitute`` the head coordinates that the edge copies from tail coordinates
+    (rows ``y_head[j] = y_tail[i]``, method.md section 3.3) are not variables of their own
+    but the tail's columns, and their copy rows are gone; ``free`` are the other head
+    coordinates and ``aux`` the epigraph variables of norm costs.  ``head_cols[j]`` is the
+    local column of head coordinate ``j``.  The rest is the step's true cost (edge plus head
+    vertex) on the stacked ``(y_tail, u, y_head)`` for :meth:`WalkProgram.step_costs_at`.
     """
 
     __slots__ = (
@@ -193,24 +208,47 @@ class _Step:
         "Q_nz",
         "c",
         "d",
+        "free",
         "head",
+        "head_cols",
         "naux",
         "nh",
         "norms",
         "nt",
         "piece",
         "q",
+        "rel",
         "tail",
     )
 
-    def __init__(self, e: Edge, tail, head, head_set: bool, reduce: bool) -> None:
+    def __init__(self, e: Edge, tail, head, head_set: bool, reduce: bool,
+                 substitute: bool) -> None:
         # the ends are kept to check reuse; not the edge (it keys the weak cache of steps)
         self.tail, self.head = tail, head
         nt, d, nh = tail.dim, e.edge_var_dim, head.dim
         self.nt, self.d, self.nh = nt, d, nh
+        H, k = e.equality_rows(include_dynamics=True)
+        head_cols = np.full(nh, -1, dtype=np.int64)
+        if substitute:
+            used = []
+            for r, j, i in _copy_rows(e):
+                if head_cols[j] < 0:  # a second copy of the same coordinate stays a row
+                    head_cols[j] = i
+                    used.append(r)
+            if used:
+                keep = np.ones(H.shape[0], dtype=bool)
+                keep[used] = False
+                H, k = H[keep], k[keep]
+        free = np.flatnonzero(head_cols < 0)
+        # in the stacked points, head coordinate j is the coordinate rel[j] places from the
+        # start of y_head: itself (j) if free, the copied tail coordinate (negative) if not
+        self.rel = np.where(head_cols < 0, np.arange(nh), head_cols - nt)
+        head_cols[free] = np.arange(nt + d, nt + d + free.size)
+        self.free, self.head_cols = free, head_cols
         b = ConicBuilder()
-        cols = b.add_variables(nt + d + nh)
-        iu, ih = cols[nt : nt + d], cols[nt + d :]
+        local = b.add_variables(nt + d + free.size)
+        iu, ih = local[nt : nt + d], head_cols
+        cols = np.concatenate([local[:nt], iu, ih])  # the stacked (y_tail, u, y_head)
         # the order of rows and terms is that of the step loop of the original builder
         if head_set:
             # x_v in X_v, and in X_u with the intersection flag (implied rows removed)
@@ -222,14 +260,13 @@ class _Step:
             _add_set(b, iu, e.edge_var_set)
         G, h = e.inequality_rows()
         b.add_inequalities(cols, G, h)
-        H, k = e.equality_rows(include_dynamics=True)
         b.add_equalities(cols, H, k)
         _add_cost_terms(b, cols, e.cost)
         _add_cost_terms(b, ih, head.cost)
         self.piece = b.piece()
-        self.naux = b.n - cols.size
+        self.naux = b.n - local.size
         # true step cost: quadratic terms summed into one block, norm terms kept
-        m = cols.size
+        m = nt + d + nh
         quad = [t for t in e.cost if isinstance(t, QuadraticCost)]
         if len(quad) == len(e.cost) == 1 and not head.cost:  # the common case, no copy
             t = quad[0]
@@ -258,24 +295,26 @@ class _Step:
 
 
 _STEPS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_COPY_ROWS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 _VERTEX_PIECES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 _FIXED_PIECES: dict[tuple, object] = {}
 
 
-def _step(e: Edge, tail, head, head_set: bool, reduce: bool) -> _Step:
+def _step(e: Edge, tail, head, head_set: bool, reduce: bool, substitute: bool) -> _Step:
     """The compiled step of edge ``e`` (kept per edge object while the edge lives).
 
     ``head_set``: the head point is constrained to its set (not the fixed target point).
     ``reduce``: the tail point is constrained to its whole set elsewhere in the program, so
     head rows implied through the edge's copies are left out (:func:`_implied_rows`).
+    ``substitute``: copied head coordinates are the tail's variables (see :class:`_Step`).
     """
     per = _STEPS.get(e)
     if per is None:
         per = _STEPS[e] = {}
-    key = (head_set, reduce)
+    key = (head_set, reduce, substitute)
     st = per.get(key)
     if st is None or st.tail is not tail or st.head is not head:
-        st = per[key] = _Step(e, tail, head, head_set, reduce)
+        st = per[key] = _Step(e, tail, head, head_set, reduce, substitute)
     return st
 
 
@@ -307,6 +346,10 @@ def _fixed_piece(kind: str, n: int, r: int = 0):
     return got
 
 
+def _arange(n: int) -> np.ndarray:
+    return np.arange(n, dtype=np.int64)
+
+
 def _ranges(starts: list[int], lengths: list[int]) -> np.ndarray:
     """``concatenate([arange(s, s + l) for s, l in zip(starts, lengths)])``, vectorized."""
     lengths_a = np.asarray(lengths, dtype=np.int64)
@@ -331,8 +374,14 @@ class WalkProgram:
     of ``X_{w_i}`` that the edge's copies make identical to rows of ``X_{w_{i-1}}`` are left
     out when ``y_{i-1}`` is itself constrained to ``X_{w_{i-1}}`` (every step but a first one
     from a fixed source): the feasible set and the optimum are unchanged, the program is
-    smaller (about half the rows on the skill-chaining graph).  ``iy[i]`` and ``iu[i]`` are
-    the slices of the solution vector holding ``y_i`` and ``u_{i+1}``.
+    smaller (about half the rows on the skill-chaining graph).
+
+    With ``substitute`` (the default) a head coordinate that the edge copies from a tail
+    coordinate (an equality or dynamics row ``y_i[j] = y_{i-1}[l]``) is not a variable of its
+    own but the column of ``y_{i-1}[l]``, and the copy row is gone (method.md section 3.3):
+    the same program with fewer variables and rows (on the skill-chaining graph 87 of 93 edge
+    equalities are copies).  ``iy[i]`` is the slice or index array of the solution vector
+    holding ``y_i`` (columns may repeat across points), ``iu[i]`` the slice of ``u_{i+1}``.
     """
 
     def __init__(
@@ -344,6 +393,7 @@ class WalkProgram:
         target_point: bool,
         terminal_rows: int = 0,
         free_source: bool = False,
+        substitute: bool = True,
     ) -> None:
         t0 = time.perf_counter()
         self.walk = tuple(walk)
@@ -351,58 +401,75 @@ class WalkProgram:
         self.target_point = target_point
         self.terminal_rows = terminal_rows
         self.free_source = free_source
+        self.substitute = substitute
         verts = [gcs.vertex(v) for v in self.walk]
         K = len(self.edges)
         # y_0 is in its set only with a free source (a fixed source is a parameter); every
         # later tail is the head of the previous step, constrained to its whole set
         steps = [_step(e, verts[i], verts[i + 1], not (i == K - 1 and target_point),
-                       i > 0 or free_source)
+                       i > 0 or free_source, substitute)
                  for i, e in enumerate(self.edges)]
         ny = [v.dim for v in verts]
-        # offsets of y_0..y_K and u_1..u_K (plain Python: a few dozen small integers)
-        oy_l = [0, *itertools.accumulate(ny)]
-        ou_l = list(itertools.accumulate([st.d for st in steps], initial=oy_l[-1]))
-        self.iy = [slice(oy_l[i], oy_l[i + 1]) for i in range(K + 1)]
-        self.iu = [slice(ou_l[i], ou_l[i + 1]) for i in range(K)]
-        self._y_unpack = _unpacker(self.iy)
+        # columns: the new (free) coordinates of y_0..y_K, then u_1..u_K, then the epigraph
+        # variables step by step, then the terminal ones (plain Python offsets: few integers)
+        oy = [0, *itertools.accumulate([ny[0]] + [st.free.size for st in steps])]
+        ou = list(itertools.accumulate([st.d for st in steps], initial=oy[-1]))
+        n = ou[-1]
+        # the program column of every coordinate of the stacked points y_0..y_K: follow the
+        # copies back to a free coordinate (pointer doubling) and number the free ones in order
+        sy = [0, *itertools.accumulate(ny)]  # offsets of the points in the stacked vector
+        ptr = np.concatenate([_arange(ny[0])] + [st.rel for st in steps])
+        ptr += np.repeat(np.array(sy[:-1], dtype=np.int64), ny)
+        while True:
+            nxt = ptr[ptr]
+            if np.array_equal(nxt, ptr):
+                break
+            ptr = nxt
+        is_free = ptr == _arange(ptr.size)
+        ycol = (np.cumsum(is_free) - 1)[ptr]
+        self._ycol, self._sy = ycol, sy
+        self.iy = [ycol[sy[i] : sy[i + 1]] for i in range(K + 1)]
+        self.iu = [slice(ou[i], ou[i + 1]) for i in range(K)]
         self._u_unpack = _unpacker(self.iu)
-        n = ou_l[-1]
-        # pieces and their column segments (start, length) in program order
-        pieces, starts, lengths = [], [], []
+        # pieces and their column segments in program order: ("y", i) is y_i, (start, length)
+        # a range of program columns
+        pieces, segments = [], []
         if free_source:
             pieces.append(_set_piece(verts[0]))
         else:
             pieces.append(_fixed_piece("src", ny[0]))
-        starts.append(0)
-        lengths.append(ny[0])
+        segments.append(("y", 0))
         for i, st in enumerate(steps):
             pieces.append(st.piece)
-            starts += [oy_l[i], ou_l[i], oy_l[i + 1], n]
-            lengths += [st.nt, st.d, st.nh, st.naux]
+            segments += [("y", i), (ou[i], st.d), (oy[i + 1], st.free.size), (n, st.naux)]
             n += st.naux
-        nK = ny[-1]
+        nK = self.nK = ny[-1]
         if target_point:
             pieces.append(_fixed_piece("tgt", nK))
-            starts.append(oy_l[K])
-            lengths.append(nK)
+            segments.append(("y", K))
         if terminal_rows:
             r = terminal_rows
             pieces.append(_fixed_piece("J", nK, r))
-            starts += [n, oy_l[K]]
-            lengths += [r, nK]
+            segments += [(n, r), ("y", K)]
             n += r
-        colmap = _ranges(starts, lengths)
+        self._ext = np.concatenate([ycol, _arange(n)])
+        colmap = self._columns(segments)
         colbase = np.array([0, *itertools.accumulate([p.ncols for p in pieces[:-1]])],
                            dtype=np.int64)
         self.conic = _assemble(n, pieces, colmap, colbase)
-        self._prepare_step_costs(steps, oy_l, ou_l, colmap, colbase)
+        self._prepare_step_costs(steps, ou)
         self._src_rows = None if free_source else slice(*self.conic.tags["src"][0])
         self._tgt_rows = slice(*self.conic.tags["tgt"][0]) if target_point else None
         if terminal_rows:
             lo, hi = self.conic.tags["J"][0]
             self._J_rows = slice(lo, hi)
-            self._J_pos_flat = _data_positions(self.conic.A, np.arange(lo, hi),
-                                               np.arange(oy_l[K], oy_l[K + 1])).ravel()
+            cK = self.iy[K]
+            cols, inverse = np.unique(cK, return_inverse=True)
+            if cols.size == cK.size:
+                cols, self._J_merge = cK, None
+            else:  # a column shared by coordinates of y_K carries the sum of their F columns
+                self._J_merge = np.eye(cols.size)[inverse]
+            self._J_pos_flat = _data_positions(self.conic.A, np.arange(lo, hi), cols).ravel()
         self.build_time = time.perf_counter() - t0
 
     @property
@@ -431,16 +498,18 @@ class WalkProgram:
             b[self._tgt_rows] = x_target
         values = None
         if self.terminal_rows:
-            last = self.iy[-1]
-            if F is None or F.shape != (self.terminal_rows, 1 + last.stop - last.start):
+            if F is None or F.shape != (self.terminal_rows, 1 + self.nK):
                 raise GCSModelError("terminal factor F has the wrong shape")
             b[self._J_rows] = F[:, 0]
-            values = (self._J_pos_flat, -F[:, 1:].ravel())
+            Fx = F[:, 1:] if self._J_merge is None else F[:, 1:] @ self._J_merge
+            values = (self._J_pos_flat, -Fx.ravel())
         return c.solve(settings, b=b, A_values=values)
 
     def unpack(self, x: np.ndarray) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
         """Split a solution vector into points ``y_0..y_K`` and edge values ``u_1..u_K``."""
-        return self._y_unpack(x), self._u_unpack(x)
+        ys = x[self._ycol]
+        sy = self._sy
+        return tuple([ys[sy[i] : sy[i + 1]] for i in range(len(sy) - 1)]), self._u_unpack(x)
 
     def step_costs(self, gcs: GraphOfConvexSets, ys, us) -> tuple[float, ...]:
         """Per-step true cost (edge plus head vertex cost) of the first ``len(us)`` steps."""
@@ -452,12 +521,20 @@ class WalkProgram:
             raw[self.iu[i]] = us[i]
         return tuple(self.step_costs_at(raw)[:n].tolist())
 
-    def _prepare_step_costs(self, steps, oy, ou, colmap, colbase) -> None:
+    def _columns(self, segments: list) -> np.ndarray:
+        """Program columns of ``segments``: ``("y", i)`` the point ``y_i``, else a range."""
+        ny = len(self._ycol)
+        sy = self._sy
+        starts = [sy[c[1]] if c[0] == "y" else ny + c[0] for c in segments]
+        lengths = [sy[c[1] + 1] - sy[c[1]] if c[0] == "y" else c[1] for c in segments]
+        return self._ext[_ranges(starts, lengths)]
+
+    def _prepare_step_costs(self, steps, ou) -> None:
         """Stack every step's quadratic terms block-diagonally for vectorized evaluation."""
         K = len(steps)
         ms = [st.nt + st.d + st.nh for st in steps]
-        self._ce_idx = _ranges([x for i in range(K) for x in (oy[i], ou[i], oy[i + 1])],
-                               [x for st in steps for x in (st.nt, st.d, st.nh)])
+        self._ce_idx = self._columns([c for i in range(K)
+                                      for c in (("y", i), (ou[i], steps[i].d), ("y", i + 1))])
         starts = np.array([0, *itertools.accumulate(ms[:-1])], dtype=np.int64)
         size = sum(ms)
         if size <= 32:
@@ -476,11 +553,8 @@ class WalkProgram:
         self._ce_q = np.concatenate([st.q for st in steps])
         self._ce_c = np.array([st.c for st in steps])
         self._ce_starts = starts
-        norms = []
-        for i, st in enumerate(steps):
-            for cols, t in st.norms:
-                norms.append((i, colmap[colbase[i + 1] + cols], t))
-        self._ce_norms = norms
+        self._ce_norms = [(i, self._ce_idx[int(starts[i]) + cols], t)
+                          for i, st in enumerate(steps) for cols, t in st.norms]
 
     def step_costs_at(self, x: np.ndarray) -> np.ndarray:
         """Per-step true costs (edge plus head vertex) at a raw solution vector ``x``."""
