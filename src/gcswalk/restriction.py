@@ -64,14 +64,14 @@ def check_point(gcs: GraphOfConvexSets, vertex: str, x, what: str, tol: float = 
         # one dot product tests finiteness and membership (||d||_2 <= tol bounds the inf-norm);
         # anything else, NaN included, takes the full test below for its message
         d = x - S.p
-        if d @ d <= tol * tol:
+        if d.dot(d) <= tol * tol:
             return x
     if x.size != S.dim:
         raise InfeasibleQueryError(
             f"{what} has dimension {x.size}, vertex {vertex!r} has dimension {S.dim}"
         )
     # x.x is finite for every finite x short of overflow; only then is the elementwise test needed
-    if not math.isfinite(x @ x) and not np.isfinite(x).all():
+    if not math.isfinite(x.dot(x)) and not np.isfinite(x).all():
         raise InfeasibleQueryError(f"{what} contains NaN or inf")
     viol = S._violation(x)
     if viol > tol:
@@ -428,6 +428,9 @@ class WalkProgram:
         is_free = ptr == _arange(ptr.size)
         ycol = (np.cumsum(is_free) - 1)[ptr]
         self._ycol, self._sy = ycol, sy
+        # without copies the points are consecutive columns: slices of x, no gather
+        self._y_slices = [slice(sy[i], sy[i + 1]) for i in range(K + 1)] \
+            if not steps or bool(is_free.all()) else None
         self.iy = [ycol[sy[i] : sy[i + 1]] for i in range(K + 1)]
         self.iu = [slice(ou[i], ou[i + 1]) for i in range(K)]
         self._u_unpack = _unpacker(self.iu)
@@ -507,6 +510,8 @@ class WalkProgram:
 
     def unpack(self, x: np.ndarray) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
         """Split a solution vector into points ``y_0..y_K`` and edge values ``u_1..u_K``."""
+        if self._y_slices is not None:
+            return tuple([x[s] for s in self._y_slices]), self._u_unpack(x)
         ys = x[self._ycol]
         sy = self._sy
         return tuple([ys[sy[i] : sy[i + 1]] for i in range(len(sy) - 1)]), self._u_unpack(x)
