@@ -228,27 +228,32 @@ class _Step:
         nt, d, nh = tail.dim, e.edge_var_dim, head.dim
         self.nt, self.d, self.nh = nt, d, nh
         H, k = e.equality_rows(include_dynamics=True)
-        head_cols = np.full(nh, -1, dtype=np.int64)
-        if substitute:
+        copies = _copy_rows(e) if substitute else ()
+        b = ConicBuilder()
+        if not copies:  # every head coordinate is a variable of its own
+            free = self.rel = _arange(nh)
+            cols = b.add_variables(nt + d + nh)
+            iu, ih = cols[nt : nt + d], cols[nt + d :]
+            head_cols = ih
+        else:
+            head_cols = np.full(nh, -1, dtype=np.int64)
             used = []
-            for r, j, i in _copy_rows(e):
+            for r, j, i in copies:
                 if head_cols[j] < 0:  # a second copy of the same coordinate stays a row
                     head_cols[j] = i
                     used.append(r)
-            if used:
-                keep = np.ones(H.shape[0], dtype=bool)
-                keep[used] = False
-                H, k = H[keep], k[keep]
-        free = np.flatnonzero(head_cols < 0)
-        # in the stacked points, head coordinate j is the coordinate rel[j] places from the
-        # start of y_head: itself (j) if free, the copied tail coordinate (negative) if not
-        self.rel = np.where(head_cols < 0, np.arange(nh), head_cols - nt)
-        head_cols[free] = np.arange(nt + d, nt + d + free.size)
+            keep = np.ones(H.shape[0], dtype=bool)
+            keep[used] = False
+            H, k = H[keep], k[keep]
+            free = np.flatnonzero(head_cols < 0)
+            # in the stacked points, head coordinate j is the coordinate rel[j] places from
+            # the start of y_head: itself (j) if free, the copied tail coordinate if not
+            self.rel = np.where(head_cols < 0, _arange(nh), head_cols - nt)
+            head_cols[free] = np.arange(nt + d, nt + d + free.size)
+            local = b.add_variables(nt + d + free.size)
+            iu, ih = local[nt : nt + d], head_cols
+            cols = np.concatenate([local[:nt], iu, ih])  # the stacked (y_tail, u, y_head)
         self.free, self.head_cols = free, head_cols
-        b = ConicBuilder()
-        local = b.add_variables(nt + d + free.size)
-        iu, ih = local[nt : nt + d], head_cols
-        cols = np.concatenate([local[:nt], iu, ih])  # the stacked (y_tail, u, y_head)
         # the order of rows and terms is that of the step loop of the original builder
         if head_set:
             # x_v in X_v, and in X_u with the intersection flag (implied rows removed)
@@ -264,7 +269,7 @@ class _Step:
         _add_cost_terms(b, cols, e.cost)
         _add_cost_terms(b, ih, head.cost)
         self.piece = b.piece()
-        self.naux = b.n - local.size
+        self.naux = b.n - (nt + d + free.size)
         # true step cost: quadratic terms summed into one block, norm terms kept
         m = nt + d + nh
         quad = [t for t in e.cost if isinstance(t, QuadraticCost)]
@@ -418,45 +423,52 @@ class WalkProgram:
         # the program column of every coordinate of the stacked points y_0..y_K: follow the
         # copies back to a free coordinate (pointer doubling) and number the free ones in order
         sy = [0, *itertools.accumulate(ny)]  # offsets of the points in the stacked vector
-        ptr = np.concatenate([_arange(ny[0])] + [st.rel for st in steps])
-        ptr += np.repeat(np.array(sy[:-1], dtype=np.int64), ny)
-        while True:
-            nxt = ptr[ptr]
-            if np.array_equal(nxt, ptr):
-                break
-            ptr = nxt
-        is_free = ptr == _arange(ptr.size)
-        ycol = (np.cumsum(is_free) - 1)[ptr]
+        NY = sy[-1]
+        if all(st.free.size == st.nh for st in steps):
+            # nothing substituted: the points are consecutive columns, slices of x
+            ycol = _arange(NY)
+            self._y_slices = [slice(sy[i], sy[i + 1]) for i in range(K + 1)]
+        else:
+            # follow the copies back to a free coordinate (pointer doubling), then number the
+            # free coordinates in order: the program column of every stacked coordinate
+            ptr = np.concatenate([_arange(ny[0])] + [st.rel for st in steps])
+            ptr += np.repeat(np.array(sy[:-1], dtype=np.int64), ny)
+            while True:
+                nxt = ptr[ptr]
+                if np.array_equal(nxt, ptr):
+                    break
+                ptr = nxt
+            ycol = (np.cumsum(ptr == _arange(NY)) - 1)[ptr]
+            self._y_slices = None
         self._ycol, self._sy = ycol, sy
-        # without copies the points are consecutive columns: slices of x, no gather
-        self._y_slices = [slice(sy[i], sy[i + 1]) for i in range(K + 1)] \
-            if not steps or bool(is_free.all()) else None
         self.iy = [ycol[sy[i] : sy[i + 1]] for i in range(K + 1)]
         self.iu = [slice(ou[i], ou[i + 1]) for i in range(K)]
         self._u_unpack = _unpacker(self.iu)
-        # pieces and their column segments in program order: ("y", i) is y_i, (start, length)
-        # a range of program columns
-        pieces, segments = [], []
+        # pieces and their column segments (start, length) in program order, as positions
+        # in ext = [ycol, 0..n-1]: the point y_i is (sy[i], ny[i]), columns c.. are (NY + c, .)
+        pieces, starts, lengths = [], [0], [ny[0]]
         if free_source:
             pieces.append(_set_piece(verts[0]))
         else:
             pieces.append(_fixed_piece("src", ny[0]))
-        segments.append(("y", 0))
         for i, st in enumerate(steps):
             pieces.append(st.piece)
-            segments += [("y", i), (ou[i], st.d), (oy[i + 1], st.free.size), (n, st.naux)]
+            starts += [sy[i], NY + ou[i], NY + oy[i + 1], NY + n]
+            lengths += [ny[i], st.d, st.free.size, st.naux]
             n += st.naux
         nK = self.nK = ny[-1]
         if target_point:
             pieces.append(_fixed_piece("tgt", nK))
-            segments.append(("y", K))
+            starts.append(sy[K])
+            lengths.append(nK)
         if terminal_rows:
             r = terminal_rows
             pieces.append(_fixed_piece("J", nK, r))
-            segments += [(n, r), ("y", K)]
+            starts += [NY + n, sy[K]]
+            lengths += [r, nK]
             n += r
         self._ext = np.concatenate([ycol, _arange(n)])
-        colmap = self._columns(segments)
+        colmap = self._ext[_ranges(starts, lengths)]
         colbase = np.array([0, *itertools.accumulate([p.ncols for p in pieces[:-1]])],
                            dtype=np.int64)
         self.conic = _assemble(n, pieces, colmap, colbase)
@@ -526,20 +538,14 @@ class WalkProgram:
             raw[self.iu[i]] = us[i]
         return tuple(self.step_costs_at(raw)[:n].tolist())
 
-    def _columns(self, segments: list) -> np.ndarray:
-        """Program columns of ``segments``: ``("y", i)`` the point ``y_i``, else a range."""
-        ny = len(self._ycol)
-        sy = self._sy
-        starts = [sy[c[1]] if c[0] == "y" else ny + c[0] for c in segments]
-        lengths = [sy[c[1] + 1] - sy[c[1]] if c[0] == "y" else c[1] for c in segments]
-        return self._ext[_ranges(starts, lengths)]
-
     def _prepare_step_costs(self, steps, ou) -> None:
         """Stack every step's quadratic terms block-diagonally for vectorized evaluation."""
         K = len(steps)
         ms = [st.nt + st.d + st.nh for st in steps]
-        self._ce_idx = self._columns([c for i in range(K)
-                                      for c in (("y", i), (ou[i], steps[i].d), ("y", i + 1))])
+        sy, NY = self._sy, len(self._ycol)
+        self._ce_idx = self._ext[_ranges(
+            [x for i in range(K) for x in (sy[i], NY + ou[i], sy[i + 1])],
+            [x for i in range(K) for x in (sy[i + 1] - sy[i], steps[i].d, sy[i + 2] - sy[i + 1])])]
         starts = np.array([0, *itertools.accumulate(ms[:-1])], dtype=np.int64)
         size = sum(ms)
         if size <= 32:
