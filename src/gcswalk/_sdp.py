@@ -131,6 +131,25 @@ def hull_lift(hulls: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
     return L
 
 
+def hull_param(hulls: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
+    """The right inverse ``[1; x_1; ...] = L^+ [1; y_1; ...]`` of :func:`hull_lift`.
+
+    ``x_i = x0_i + N_i y_i`` parameterizes each affine hull, so ``L L^+ = I``.
+    """
+    k = sum(N.shape[1] for _, N in hulls)
+    n = sum(N.shape[0] for _, N in hulls)
+    Lp = np.zeros((1 + n, 1 + k))
+    Lp[0, 0] = 1.0
+    r, c = 1, 1
+    for x0, N in hulls:
+        ni, ki = N.shape
+        Lp[r : r + ni, 0] = x0
+        Lp[r : r + ni, c : c + ki] = N
+        r += ni
+        c += ki
+    return Lp
+
+
 def quad_matrix(terms, dim: int) -> np.ndarray:
     """Sum of the quadratic cost terms as a matrix over ``[1; z]`` (norm terms dropped)."""
     M = np.zeros((dim + 1, dim + 1))

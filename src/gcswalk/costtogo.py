@@ -43,12 +43,14 @@ import clarabel
 import numpy as np
 
 from . import _sdp
+from . import symmetry as _symmetry
 from ._conic import SDP_SETTINGS, SolverSettings, Status, map_status
 from ._moments import hit_and_run, uniform_moments
 from .costs import NormCost, QuadraticCost
 from .errors import FingerprintMismatchError, GCSModelError, InfeasibleQueryError, SynthesisError
 from .graph import Edge, GraphOfConvexSets
 from .sets import ConvexSet
+from .symmetry import SymmetryGroup
 
 __all__ = [
     "BellmanReport",
@@ -284,6 +286,9 @@ class SDPSizes:
     num_variables : int
     num_rows : int
         Conic constraint rows.
+    group_order : int
+        Order of the symmetry group the SDP was reduced by (1 without ``symmetry``); then
+        ``num_vertices`` counts vertex orbits and ``num_edges`` edge orbits.
     """
 
     num_vertices: int
@@ -293,6 +298,7 @@ class SDPSizes:
     num_scalar_multipliers: int
     num_variables: int
     num_rows: int
+    group_order: int = 1
 
     @property
     def max_psd_dim(self) -> int:
@@ -726,6 +732,7 @@ def synthesize_cost_to_go(
     terminal: np.ndarray | None = None,
     options: SynthesisOptions = SynthesisOptions(),
     potential_basis: Mapping[str, np.ndarray] | None = None,
+    symmetry: SymmetryGroup | None = None,
 ) -> CostToGo:
     """Synthesize quadratic cost-to-go lower bounds by one SDP.
 
@@ -750,6 +757,15 @@ def synthesize_cost_to_go(
         matrix ``P`` of size ``1 + k`` (PSD for ``potential_type="psd"``).  A smaller but
         still valid certificate (every edge condition is enforced unchanged); the returned
         potentials are expanded to the full basis.  Vertices not named keep the full family.
+    symmetry : SymmetryGroup, optional
+        Automorphisms of the graph (:mod:`gcswalk.symmetry`).  Every generator is checked
+        first (sets, costs, edge rows and dynamics, the push-up moments and the terminal cost
+        must all map onto their images); then the SDP keeps one potential per vertex orbit,
+        constrained invariant under the representative's stabilizer, and one certificate per
+        edge orbit.  The optimal value is the same as without it (the SDP is invariant, so
+        averaging an optimal solution over the group gives an invariant optimal one) and the
+        returned potentials are expanded to every vertex (``J_{pi(v)} = J_v o g^{-1}``).  Not
+        with ``mode="spp"`` or ``potential_basis``.
 
     Returns
     -------
@@ -761,7 +777,8 @@ def synthesize_cost_to_go(
         Missing terminal cost in regime C, a pushed-up vertex that cannot reach the target
         (named), a target no vertex can reach, or a solver failure (the status is named).
     GCSModelError
-        Unknown target, a target with out-edges, or malformed push-up entries.
+        Unknown target, a target with out-edges, malformed push-up entries, or a ``symmetry``
+        that is not a symmetry of the problem (the vertex, edge or push-up entry is named).
 
     Notes
     -----
@@ -808,25 +825,44 @@ def synthesize_cost_to_go(
                 f"push-up on the target {target!r}: its potential is fixed by the terminal cost"
             )
     homogeneous = opts.basis == "homogeneous"
+    orb = None
+    if symmetry is not None:
+        if not isinstance(symmetry, SymmetryGroup):
+            raise GCSModelError("symmetry must be a SymmetryGroup")
+        if opts.mode == "spp":
+            raise GCSModelError("symmetry is not supported with mode='spp'")
+        if potential_basis:
+            raise GCSModelError("symmetry cannot be combined with potential_basis")
+        orb = _symmetry.orbits(gcs, symmetry, target)
+        _check_terminal_invariant(orb, regime, symmetry.tol)
+        _progress(opts, t0, f"symmetry: group of order {orb.order}, "
+                  f"{len(orb.vertex_representatives)} vertex orbits, "
+                  f"{len(orb.edge_representatives)} edge orbits")
     rows = _sdp.RowCache()
     # ---- pre-processing: lifts, empty edges, pruning
     lifts: dict[tuple[str, str], _sdp.Lift] = {}
-    dropped: list[tuple[str, str]] = []
     eps = float(opts.regularization)
     centers = {v.name: v.set.chebyshev_center()[0] for v in gcs.vertices} if eps > 0 else None
     for e in gcs.edges:
+        if orb is not None and orb.edge_rep[e.key] != e.key:
+            continue  # certified through its orbit's representative
         clean = (e.products or opts.products) != "none"
         lift = _sdp.edge_lift(gcs, e, regime, rows, centers, clean)
         if _sdp.lift_is_empty(lift):
-            dropped.append(e.key)
             continue
         lifts[e.key] = lift
+    if orb is None:
+        alive = [e.key for e in gcs.edges if e.key in lifts]
+    else:  # an edge is empty exactly when its orbit's representative is
+        alive = [e.key for e in gcs.edges if orb.edge_rep[e.key] in lifts]
+    alive_set = set(alive)
+    dropped = [e.key for e in gcs.edges if e.key not in alive_set]
     shrink = 1.0
     if eps > 0:
         shrink = _regularize(gcs, lifts, eps, centers)
     reach = {target}
     pred: dict[str, list[str]] = {}
-    for u, v in lifts:
+    for u, v in alive:
         pred.setdefault(v, []).append(u)
     stack = [target]
     while stack:
@@ -849,7 +885,7 @@ def synthesize_cost_to_go(
                 f"push-up vertex {p.vertex!r} cannot reach the target {target!r} (pruned; "
                 "its potential would be unbounded)"
             )
-    _progress(opts, t0, f"pre-processing: {len(lifts)} edges kept, {len(dropped)} empty edges "
+    _progress(opts, t0, f"pre-processing: {len(alive)} edges kept, {len(dropped)} empty edges "
               f"dropped, {len(pruned)} vertices pruned")
     # ---- decision potentials
     asm = _sdp.Assembler()
@@ -860,7 +896,14 @@ def synthesize_cost_to_go(
     basis = dict(potential_basis or {})
     for v in basis:
         gcs.vertex(v)
+    num_equalities = 0
     for v in kept:
+        if orb is not None and orb.vertex_rep[v] != v:
+            # J_v = J_r o a^{-1} for the element a mapping the representative r onto v
+            Lr, cols, pi, pj, p = pot[orb.vertex_rep[v]]
+            G = _potential_map(orb, v, regime)
+            pot[v] = (Lr @ np.linalg.inv(G), cols, pi, pj, p)
+            continue
         S = gcs.vertex(v).set
         if v in basis:
             L = _check_basis(basis[v], v, 1 + S.dim + (n_t if rname == "A" else 0))
@@ -871,6 +914,8 @@ def synthesize_cost_to_go(
         pi, pj = _layout(p, deg)
         cols = asm.variables(pi.size)
         pot[v] = (L, cols, pi, pj, p)
+        if orb is not None and orb.stabilizer[v]:
+            num_equalities += _stabilizer_equalities(asm, orb, v, regime, L, hulls, cols, pi, pj)
         if deg == 2:
             if opts.potential_type == "psd":
                 asm.add_psd_vars(cols, p)
@@ -885,6 +930,9 @@ def synthesize_cost_to_go(
     nmult = 0
     used_edges = [e for e in gcs.edges
                   if e.key in lifts and e.tail not in pruned and e.head not in pruned]
+    moments = _moments_cache(gcs, regime, opts)
+    if orb is not None:
+        _check_push_up_invariant(orb, entries, gcs, regime, opts, symmetry.tol, moments)
     spp_vertex, spp_pair = _spp_penalties(asm, used_edges, kept, target) if (
         opts.mode == "spp") else ({}, {})
     max_front = 0
@@ -912,6 +960,8 @@ def synthesize_cost_to_go(
             psd_dims.append(lift.lmi_dim - (1 if homogeneous else 0))
     if deg == 1 or (deg == 2 and opts.potential_type == "convex" and opts.nonnegative_on_set):
         for v in kept:
+            if orb is not None and orb.vertex_rep[v] != v:
+                continue  # J_v >= 0 on X_v follows from its representative's certificate
             lift = _sdp.vertex_lift(gcs, v, regime, rows, opts.products != "none")
             L, cols, pi, pj, _ = pot[v]
             terms = [(1.0, L @ lift.maps["v"], cols, pi, pj)]
@@ -928,22 +978,25 @@ def synthesize_cost_to_go(
         )
     # ---- objective (maximize -> minimize the negative)
     for p in entries:
-        M = _entry_moment(p, gcs, regime, opts)
+        M = moments(p)
         L, cols, pi, pj, _ = pot[p.vertex]
         Mh = L @ M @ L.T
         q = np.where(pi == pj, Mh[pi, pj], 2.0 * Mh[pi, pj])
         asm.objective(cols, -p.weight * q)
     P, q, A, b, cones = asm.build()
     sizes = SDPSizes(
-        num_vertices=len(kept), num_edges=len(used_edges), num_psd_blocks=len(psd_dims),
+        num_vertices=len(kept) if orb is None else sum(orb.vertex_rep[v] == v for v in kept),
+        num_edges=len(used_edges), num_psd_blocks=len(psd_dims),
         psd_block_dims=tuple(psd_dims), num_scalar_multipliers=int(nmult),
         num_variables=int(asm.n), num_rows=int(A.shape[0]),
+        group_order=1 if orb is None else orb.order,
     )
     build_time = time.perf_counter() - t0
     _progress(opts, t0, f"built SDP: {sizes.num_vertices} potentials, {sizes.num_edges} edge "
               f"certificates, {sizes.num_psd_blocks} PSD blocks (max {sizes.max_psd_dim}), "
               f"{nmult} multipliers, {asm.n} variables, {A.shape[0]} rows, largest front "
-              f"{max_front}")
+              f"{max_front}" + ("" if orb is None else
+                                f"; group order {orb.order}, {num_equalities} invariance rows"))
     # ---- solve (retry once with loosened gaps)
     linear_solver = opts.linear_solver
     if linear_solver == "auto":
@@ -985,7 +1038,8 @@ def synthesize_cost_to_go(
         Ph[pj, pi] = x[cols]
         Pf = shrink * (L.T @ Ph @ L)
         pots[v] = _frozen(0.5 * (Pf + Pf.T))
-    surrogate = [e.key for e in used_edges if e.surrogate_cost is not None]
+    surrogate = [e.key for e in gcs.edges if e.key in alive_set and e.surrogate_cost is not None
+                 and e.tail not in pruned and e.head not in pruned]
     certified = not surrogate and opts.mode == "swp"
     msg = []
     if surrogate:
@@ -1019,6 +1073,130 @@ def synthesize_cost_to_go(
         vertex_dims=MappingProxyType({v.name: v.dim for v in gcs.vertices}),
         regularization_shrink=shrink,
     )
+
+
+def _moments_cache(gcs: GraphOfConvexSets, regime: _sdp.Regime, opts: SynthesisOptions):
+    """``entry -> moment matrix`` (:func:`_entry_moment`), each computed once."""
+    cache: dict[int, np.ndarray] = {}
+
+    def get(entry: PushUp) -> np.ndarray:
+        key = id(entry)
+        if key not in cache:
+            cache[key] = _entry_moment(entry, gcs, regime, opts)
+        return cache[key]
+
+    return get
+
+
+def _potential_map(orb: _symmetry.Orbits, v: str, regime: _sdp.Regime,
+                   element: int | None = None) -> np.ndarray:
+    """Homogeneous map of the potential's basis (``[1; x]`` or ``[1; x; x_t]``).
+
+    ``element`` indexes ``orb.elements`` and acts on ``v``; by default it is the element that
+    maps ``v``'s orbit representative onto ``v`` (acting on the representative).
+    """
+    if element is None:
+        element, src = orb.transport_element[v], orb.vertex_rep[v]
+    else:
+        src = v
+    a = orb.elements[element]
+    G = a.maps[src]
+    if regime.name != "A":
+        return G
+    Gt = a.maps[regime.target]
+    n, nt = G.shape[0] - 1, Gt.shape[0] - 1
+    out = np.zeros((1 + n + nt, 1 + n + nt))
+    out[: 1 + n, : 1 + n] = G
+    out[1 + n :, 0] = Gt[1:, 0]
+    out[1 + n :, 1 + n :] = Gt[1:, 1:]
+    return out
+
+
+def _stabilizer_equalities(asm: _sdp.Assembler, orb: _symmetry.Orbits, v: str,
+                           regime: _sdp.Regime, L: np.ndarray, hulls: list, cols: np.ndarray,
+                           pi: np.ndarray, pj: np.ndarray) -> int:
+    """Zero rows making the representative's potential invariant under its stabilizer.
+
+    With ``P = L^T P_h L`` (``L`` the affine-hull lift) and an element ``g`` fixing ``v``,
+    ``J_v o g = J_v`` on the hull reads ``P_h = K^T P_h K`` with ``K = L G L^+``.  All
+    stabilizer elements give rows; an independent subset (pivoted QR) is added.  Returns the
+    number of rows.
+    """
+    from scipy.linalg import qr
+
+    Lp = _sdp.hull_param(hulls)
+    p = L.shape[0]
+    lr, lc = _sdp.svec_layout(p)
+    ident = _sdp.sym_coefficients(np.eye(p), pi, pj, lr, lc)
+    blocks = []
+    for h in orb.stabilizer[v]:
+        K = L @ _potential_map(orb, v, regime, element=h) @ Lp
+        blocks.append((ident - _sdp.sym_coefficients(K, pi, pj, lr, lc)).T)
+    C = np.vstack(blocks)
+    C[np.abs(C) < 1e-12] = 0.0
+    C = C[np.any(C != 0.0, axis=1)]
+    if C.shape[0] == 0:
+        return 0
+    _, R, piv = qr(C.T, pivoting=True, mode="economic")
+    d = np.abs(np.diag(R))
+    rank = int(np.sum(d > 1e-9 * max(1.0, float(d[0]))))
+    C = C[np.sort(piv[:rank])]
+    r, c = np.nonzero(C)
+    asm.add("zero", r, cols[c], C[r, c], np.zeros(rank))
+    return rank
+
+
+def _check_terminal_invariant(orb: _symmetry.Orbits, regime: _sdp.Regime, tol: float) -> None:
+    """The terminal cost must be invariant under the target's state maps."""
+    T = regime.terminal
+    for i in range(1, orb.order):
+        G = _potential_map(orb, regime.target, regime, element=i)
+        if regime.name == "A" and T.shape[0] != G.shape[0]:  # pragma: no cover - embedded
+            continue
+        if not _symmetry._close(G.T @ T @ G, T, tol):
+            raise GCSModelError(
+                f"symmetry: the terminal cost is not invariant under the target's state map "
+                f"(group element {i})"
+            )
+
+
+def _check_push_up_invariant(orb: _symmetry.Orbits, entries: list[PushUp], gcs, regime,
+                             opts: SynthesisOptions, tol: float, moments=None) -> None:
+    """The push-up distribution must be invariant under the group.
+
+    Uniform entries are compared by weight: the uniform distribution on a set maps onto the
+    uniform distribution on its image, and the sets were checked to map onto each other (their
+    moments may be sampled, so they are not compared).  The weighted moments of the other
+    entries (Dirac, custom moments) must map onto the image vertex's.
+    """
+    moments = moments or _moments_cache(gcs, regime, opts)
+    uni: dict[str, float] = {}
+    exp: dict[str, np.ndarray] = {}
+    for p in entries:
+        if p.kind == "uniform":
+            uni[p.vertex] = uni.get(p.vertex, 0.0) + p.weight
+        else:
+            M = p.weight * moments(p)
+            exp[p.vertex] = exp[p.vertex] + M if p.vertex in exp else M
+    mtol = max(tol, 1e-7)
+    for i in range(1, orb.order):
+        a = orb.elements[i]
+        for v, wv in uni.items():
+            w = a.vmap[v]
+            if abs(uni.get(w, 0.0) - wv) > mtol * max(1.0, wv):
+                raise GCSModelError(
+                    f"symmetry: the push-up is not invariant: {v!r} has uniform weight {wv:g}, "
+                    f"its image {w!r} {uni.get(w, 0.0):g} (give every vertex of an orbit the "
+                    "same push-up)"
+                )
+        for v, M in exp.items():
+            w = a.vmap[v]
+            G = _potential_map(orb, v, regime, element=i)
+            if w not in exp or not _symmetry._close(G @ M @ G.T, exp[w], mtol):
+                raise GCSModelError(
+                    f"symmetry: the push-up is not invariant: the moments of {v!r} do not map "
+                    f"onto those of {w!r} (give every vertex of an orbit the same push-up)"
+                )
 
 
 def _spp_penalties(asm: _sdp.Assembler, used_edges: list[Edge], kept: list[str], target: str):
