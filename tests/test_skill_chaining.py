@@ -359,3 +359,108 @@ def test_infeasible_subsequences_are_exactly_infeasible(gcs):
                     assert feasible(walk), walk
     opts = sc.search_options()
     assert set(opts.prohibited_subsequences) == bad | set(sc.PROHIBITED)
+
+
+# ------------------------------------------------------------------------------------ symmetry
+def test_symmetry_group_maps_the_graph_onto_itself(gcs):
+    from gcswalk.symmetry import check_automorphism, orbits
+
+    group = sc.symmetry_group()
+    for gen in group.generators:
+        check_automorphism(gcs, gen, target=sc.TARGET)
+    orb = orbits(gcs, group, sc.TARGET)
+    assert orb.order == 12
+    assert orb.vertex_representatives == ("source 012", "move arm 012", "move 0",
+                                          "flip left 0", "target")
+    assert len(orb.edge_representatives) == 12
+    small = orbits(gcs, sc.symmetry_group(mirror=False), sc.TARGET)
+    assert small.order == 6 and len(small.edge_representatives) == 20
+    # the relabelling moves the fields of object i into the slots of object pi[i]
+    a = sc.object_permutation((1, 2, 0))
+    assert a.image("source 012") == "source 120" and a.image("flip right 2") == "flip right 0"
+    M, _ = a.state_maps["move 0"]
+    x = np.arange(12.0)
+    y = M @ x
+    lay = sc._layout_of("move 0")
+    assert y[lay["x1"]] == x[lay["x0"]] and y[lay["h0"]] == x[lay["h2"]]
+    assert y[lay["p"]] == x[lay["p"]] and y[lay["tu"]] == x[lay["tu"]]
+    M, c = sc.reflection().state_maps["source 012"]
+    lay = sc._layout_of("source 012")
+    y = M @ x + c
+    assert y[lay["tb"]] == 10 - x[lay["tu"]] and y[lay["x2"]] == 10 - x[lay["x2"]]
+    with pytest.raises(sc.GCSModelError, match="permutation"):
+        sc.object_permutation((0, 0, 1))
+
+
+def test_wrong_skill_chaining_symmetries_are_rejected(gcs):
+    from gcswalk.symmetry import GraphAutomorphism, check_automorphism
+
+    ref = sc.reflection()
+    # the mirror without swapping left and right flips
+    vm = {v: w for v, w in ref.vertex_map.items() if not v.startswith("flip")}
+    bad = GraphAutomorphism(vm, ref.state_maps, name="mirror, flips kept")
+    with pytest.raises(sc.GCSModelError, match="vertex 'flip left 0' -> 'flip left 0'"):
+        check_automorphism(gcs, bad)
+    # the mirror of the positions without the target interval
+    maps = dict(ref.state_maps)
+    lay = sc._layout_of("target")
+    M, c = maps["target"]
+    M, c = M.copy(), c.copy()
+    for f in ("tb", "tu"):
+        M[lay[f]] = 0.0
+        M[lay[f], lay[f]] = 1.0
+        c[lay[f]] = 0.0
+    maps["target"] = (M, c)
+    bad = GraphAutomorphism(ref.vertex_map, maps, name="target interval kept")
+    with pytest.raises(sc.GCSModelError, match=r"target interval kept.*'target'"):
+        check_automorphism(gcs, bad)
+
+
+@pytest.fixture(scope="module")
+def sym_ctg():
+    """The symmetry-reduced synthesis (order 12, about 5 s), not cached."""
+    return sc.synthesize(sc.skill_chaining_graph())
+
+
+@needs_search
+@pytest.mark.filterwarnings("ignore:cost-to-go SDP solved inaccurately")
+def test_symmetric_synthesis_expands_invariant_potentials(sym_ctg):
+    from gcswalk.symmetry import enumerate_group
+
+    g = sc.skill_chaining_graph()
+    ctg = sym_ctg
+    assert ctg.sizes.group_order == 12 and ctg.sizes.num_edges == 12
+    assert ctg.sizes.num_vertices == 4  # source, arm, move, flip orbits (the target is fixed)
+    assert set(ctg.potentials) == set(g.vertex_names) - {"target"}
+    assert ctg.status in (Status.SOLVED, Status.SOLVED_INACCURATE) and not ctg.certified
+    for a in enumerate_group(g, sc.symmetry_group()):
+        for v, P in ctg.potentials.items():
+            Gi = np.linalg.inv(a.maps[v])
+            np.testing.assert_allclose(Gi.T @ P @ Gi, ctg.potentials[a.vmap[v]],
+                                       atol=1e-8 * max(1.0, np.abs(P).max()))
+    for P in ctg.potentials.values():
+        assert np.linalg.eigvalsh(P).min() >= -1e-6
+    inst = sc.SIMPLE_FLIP_ONE
+    lb = ctg.evaluate(inst.source_vertex(), inst.initial_state())
+    assert 1.0 < lb <= sc.SIMPLE_FLIP_ONE_COST + 1e-6
+    # the same value for the relabelled and mirrored instance
+    for a in enumerate_group(g, sc.symmetry_group()):
+        v = inst.source_vertex()
+        y = (a.maps[v] @ np.concatenate([[1.0], inst.initial_state()]))[1:]
+        assert ctg.evaluate(a.vmap[v], y) == pytest.approx(lb, rel=1e-8)
+
+
+@needs_search
+@pytest.mark.slow
+@pytest.mark.filterwarnings("ignore:cost-to-go SDP solved inaccurately")
+def test_symmetric_synthesis_matches_the_full_sdp(sym_ctg):
+    from gcswalk.costtogo import check_bellman
+
+    g = sc.skill_chaining_graph()
+    full = sc.synthesize(g, symmetry=False)
+    assert full.sizes.group_order == 1 and full.sizes.num_edges == 120
+    # equal optimal values up to the solver's tolerance and the sampled push-up moments
+    assert sym_ctg.objective == pytest.approx(full.objective, rel=1e-4)
+    assert sym_ctg.sizes.num_variables < full.sizes.num_variables / 6
+    rep = check_bellman(g, sym_ctg, samples=40)
+    assert rep.min_relative >= -1e-4, rep.worst_edge

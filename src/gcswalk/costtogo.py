@@ -842,7 +842,16 @@ def synthesize_cost_to_go(
     # ---- pre-processing: lifts, empty edges, pruning
     lifts: dict[tuple[str, str], _sdp.Lift] = {}
     eps = float(opts.regularization)
-    centers = {v.name: v.set.chebyshev_center()[0] for v in gcs.vertices} if eps > 0 else None
+    centers = None
+    if eps > 0:
+        centers = {}
+        for v in gcs.vertices:
+            if orb is not None and orb.vertex_rep[v.name] != v.name:
+                # the image of the representative's centre keeps the regularizer invariant
+                c = centers[orb.vertex_rep[v.name]]
+                centers[v.name] = (orb.transport[v.name] @ np.concatenate([[1.0], c]))[1:]
+            else:
+                centers[v.name] = v.set.chebyshev_center()[0]
     for e in gcs.edges:
         if orb is not None and orb.edge_rep[e.key] != e.key:
             continue  # certified through its orbit's representative
