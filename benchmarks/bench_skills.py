@@ -9,11 +9,13 @@ Examples
 --------
     python benchmarks/bench_skills.py --trials 10
     python benchmarks/bench_skills.py --spp-trials 100 --spp-time-limit 300 --json out.json
+    python benchmarks/bench_skills.py --trials 20 --symmetry off   # the full synthesis SDP
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import os
@@ -141,6 +143,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--shared-graph", action="store_true",
                     help="reuse one graph (and the search's bounded program cache) across "
                          "queries")
+    ap.add_argument("--symmetry", choices=("full", "objects", "off"), default="full",
+                    help="reduce the synthesis SDP by the object relabellings and the mirror "
+                         "(full, order 12, the default), the relabellings only (objects, order "
+                         "6) or not at all (off)")
     ap.add_argument("--json", default=None, help="write all records and summaries here")
     ap.add_argument("-v", "--verbose", action="store_true")
     args = ap.parse_args(argv)
@@ -149,7 +155,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     g = sc.skill_chaining_graph()
     load_start = os.getloadavg()
     t0 = time.perf_counter()
-    ctg = sc.synthesize(g, cache_path=args.cache)
+    sym = {"full": True, "objects": sc.symmetry_group(mirror=False), "off": False}[args.symmetry]
+    ctg = sc.synthesize(g, cache_path=args.cache, symmetry=sym)
     synth_wall = time.perf_counter() - t0
     report: dict[str, Any] = {
         "problem": "skill-chaining",
@@ -159,7 +166,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         "synthesis": {"wall_s": synth_wall,
                       "build_s": getattr(ctg, "build_time", None),
                       "solve_s": getattr(ctg, "solve_time", None),
-                      "certified": bool(getattr(ctg, "certified", False))},
+                      "certified": bool(getattr(ctg, "certified", False)),
+                      "status": str(ctg.status), "objective": float(ctg.objective),
+                      "symmetry": args.symmetry, "sizes": dataclasses.asdict(ctg.sizes)},
         "paper": PAPER,
         "runs": {},
     }
@@ -195,6 +204,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     how = " (loaded from cache)" if loaded else f", wall {s['wall_s']:.2f} s"
     print(f"synthesis: build {s['build_s']:.2f} s + solve {s['solve_s']:.2f} s{how}; "
           f"certified={s['certified']}  [paper 20.1 s]")
+    z = s["sizes"]
+    print(f"  SDP: symmetry {args.symmetry} (group order {z['group_order']}), "
+          f"{z['num_edges']} edge certificates, {z['num_scalar_multipliers']} multipliers, "
+          f"{z['num_variables']} variables, {z['num_rows']} rows; status {s['status']}, "
+          f"objective {s['objective']:.6f}")
     print(f"{'run':<18} {'success':>8} {'wall s med (p90)':>18} {'sim16 s':>14} "
           f"{'cost':>14} {'expansions':>14} {'solves':>14}")
     for name, run in report["runs"].items():

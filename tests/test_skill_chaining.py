@@ -210,9 +210,10 @@ needs_search = pytest.mark.skipif(
 def ctg(request):
     """The cost-to-go of problems.md section 4.5, cached in pytest's cache directory.
 
-    The SDP (120 edge certificates, 56,544 product multipliers) takes about 40 s with Clarabel on
-    two shared cores; later runs load the saved potentials (graph fingerprint and options are
-    checked).  ``GCSWALK_SKILL_CTG=<path>`` points at another saved cost-to-go.
+    The SDP, reduced by the order-12 symmetry group to 12 edge certificates, takes about 5 s
+    (the full one with 120 certificates about 30 s) on two shared cores; later runs load the
+    saved potentials (graph fingerprint, options and group order are checked).
+    ``GCSWALK_SKILL_CTG=<path>`` points at another saved cost-to-go.
     """
     env = os.environ.get("GCSWALK_SKILL_CTG")
     path = Path(env) if env else request.config.cache.mkdir("gcswalk-skill-chaining") / "ctg"

@@ -1160,9 +1160,7 @@ def _check_terminal_invariant(orb: _symmetry.Orbits, regime: _sdp.Regime, tol: f
     T = regime.terminal
     for i in range(1, orb.order):
         G = _potential_map(orb, regime.target, regime, element=i)
-        if regime.name == "A" and T.shape[0] != G.shape[0]:  # pragma: no cover - embedded
-            continue
-        if not _symmetry._close(G.T @ T @ G, T, tol):
+        if not _symmetry.scaled_close(G.T @ T @ G, T, tol):
             raise GCSModelError(
                 f"symmetry: the terminal cost is not invariant under the target's state map "
                 f"(group element {i})"
@@ -1201,7 +1199,7 @@ def _check_push_up_invariant(orb: _symmetry.Orbits, entries: list[PushUp], gcs, 
         for v, M in exp.items():
             w = a.vmap[v]
             G = _potential_map(orb, v, regime, element=i)
-            if w not in exp or not _symmetry._close(G @ M @ G.T, exp[w], mtol):
+            if w not in exp or not _symmetry.scaled_close(G @ M @ G.T, exp[w], mtol):
                 raise GCSModelError(
                     f"symmetry: the push-up is not invariant: the moments of {v!r} do not map "
                     f"onto those of {w!r} (give every vertex of an orbit the same push-up)"

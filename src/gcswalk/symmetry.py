@@ -18,7 +18,9 @@ optimal value (:func:`gcswalk.costtogo.synthesize_cost_to_go`, ``symmetry=``).  
 symmetry would silently give invalid bounds, so every generator is checked numerically
 (:func:`check_automorphism`) before it is used.
 
-Public API: :class:`GraphAutomorphism`, :class:`SymmetryGroup`, :func:`check_automorphism`.
+Public API: :class:`GraphAutomorphism`, :class:`SymmetryGroup` (the synthesis option),
+:func:`check_automorphism`, and for inspection :func:`enumerate_group` and :func:`orbits`
+(returning :class:`Orbits`).
 """
 
 from __future__ import annotations
@@ -38,7 +40,14 @@ from .errors import GCSModelError
 from .graph import Edge, GraphOfConvexSets
 from .sets import ConvexSet
 
-__all__ = ["GraphAutomorphism", "SymmetryGroup", "check_automorphism"]
+__all__ = [
+    "GraphAutomorphism",
+    "Orbits",
+    "SymmetryGroup",
+    "check_automorphism",
+    "enumerate_group",
+    "orbits",
+]
 
 _DEFAULT_TOL = 1e-8
 
@@ -64,7 +73,7 @@ def _affine(where: str, spec: Any) -> tuple[np.ndarray, np.ndarray]:
     return M, c
 
 
-def homogeneous(M: np.ndarray, c: np.ndarray) -> np.ndarray:
+def _homogeneous(M: np.ndarray, c: np.ndarray) -> np.ndarray:
     """The matrix ``[[1, 0], [c, M]]`` acting on ``[1; x]``."""
     n = M.shape[0]
     G = np.zeros((1 + n, 1 + n))
@@ -133,7 +142,7 @@ class GraphAutomorphism:
                 f"symmetry {self.name!r}: state map of {vertex!r} has size {M.shape[0]}, the "
                 f"vertex has dimension {dim}"
             )
-        return homogeneous(M, c)
+        return _homogeneous(M, c)
 
     def edge_var_map(self, key: tuple[str, str], dim: int) -> np.ndarray:
         """Homogeneous map ``[1; u_e] -> [1; u_{pi(e)}]`` of size ``1 + dim``."""
@@ -145,7 +154,7 @@ class GraphAutomorphism:
                 f"symmetry {self.name!r}: edge map of {key!r} has size {M.shape[0]}, the edge "
                 f"variable has dimension {dim}"
             )
-        return homogeneous(M, c)
+        return _homogeneous(M, c)
 
 
 @dataclass(frozen=True, eq=False)
@@ -182,7 +191,8 @@ class SymmetryGroup:
 
 
 # ================================================================================= checks
-def _close(A: np.ndarray, B: np.ndarray, tol: float) -> bool:
+def scaled_close(A: np.ndarray, B: np.ndarray, tol: float) -> bool:
+    """``|A - B| <= tol * max(1, max|A|, max|B|)`` entrywise (and equal shapes)."""
     scale = max(1.0, float(np.max(np.abs(A), initial=0.0)), float(np.max(np.abs(B), initial=0.0)))
     return A.shape == B.shape and bool(np.all(np.abs(A - B) <= tol * scale))
 
@@ -351,7 +361,7 @@ def _compare(src: _Data, img: _Data, Z: np.ndarray, tol: float) -> str | None:
     E_img = [K.T @ G @ K for G in img.ell]
     for a, b, what in ((E_src, E_img, "an ellipsoid row"), (E_img, E_src, "an image ellipsoid")):
         for G in a:
-            if not any(_close(G, G2, tol) for G2 in b):
+            if not any(scaled_close(G, G2, tol) for G2 in b):
                 return f"{what} has no counterpart"
     for key in src.costs:
         cs, ci = src.costs[key], img.costs[key]
@@ -360,7 +370,7 @@ def _compare(src: _Data, img: _Data, Z: np.ndarray, tol: float) -> str | None:
         if cs is None:
             continue
         Q_src = K.T @ Zi.T @ cs[0] @ Zi @ K
-        if not _close(Q_src, K.T @ ci[0] @ K, tol):
+        if not scaled_close(Q_src, K.T @ ci[0] @ K, tol):
             return f"{key}: the quadratic terms differ"
         N_src = [K.T @ Zi.T @ M @ Zi @ K for M in cs[1]]
         N_img = [K.T @ M @ K for M in ci[1]]
@@ -368,7 +378,7 @@ def _compare(src: _Data, img: _Data, Z: np.ndarray, tol: float) -> str | None:
             return f"{key}: different numbers of norm terms"
         left = list(range(len(N_img)))
         for M in N_src:
-            j = next((j for j in left if _close(M, N_img[j], tol)), None)
+            j = next((j for j in left if scaled_close(M, N_img[j], tol)), None)
             if j is None:
                 return f"{key}: a norm term has no counterpart"
             left.remove(j)
@@ -472,7 +482,8 @@ def _check(gcs: GraphOfConvexSets, g: GraphAutomorphism, target: str | None, tol
 # ================================================================================= the group
 @dataclass(frozen=True, eq=False)
 class Element:
-    """One group element: vertex images and homogeneous state maps (internal)."""
+    """One group element: vertex images and homogeneous state maps ``[1; x_v] -> [1; x_pi(v)]``.
+    """
 
     vmap: Mapping[str, str]
     maps: Mapping[str, np.ndarray]  # v -> [1; x_v] -> [1; x_{pi(v)}]
@@ -525,7 +536,7 @@ def enumerate_group(gcs: GraphOfConvexSets, group: SymmetryGroup) -> list[Elemen
 
 @dataclass(frozen=True)
 class Orbits:
-    """Vertex and edge orbits of a group (internal; built by :func:`orbits`).
+    """Vertex and edge orbits of a group (built by :func:`orbits`).
 
     Attributes
     ----------
@@ -555,10 +566,12 @@ class Orbits:
 
     @property
     def vertex_representatives(self) -> tuple[str, ...]:
+        """One vertex per orbit, in graph order."""
         return tuple(v for v, r in self.vertex_rep.items() if v == r)
 
     @property
     def edge_representatives(self) -> tuple[tuple[str, str], ...]:
+        """One edge key per orbit, in graph order."""
         return tuple(k for k, r in self.edge_rep.items() if k == r)
 
 

@@ -1221,8 +1221,9 @@ def run_demo(
         Write a Fig. 7-style PNG of the solution there.
     cache_path : str or path-like or None
         Load/save the cost-to-go (see :func:`synthesize`); ``"default"`` uses
-        :func:`default_cache_path`, ``None`` always synthesizes.  The synthesis takes minutes
-        (one SDP with 120 edge certificates), so the first demo run is slow.
+        :func:`default_cache_path`, ``None`` always synthesizes.  The synthesis takes a few
+        seconds (one SDP, reduced by :func:`symmetry_group` to 12 edge certificates; about
+        30 s without the reduction).
     displacement_weight : float
         Skill cost factor (0.5 authors, 1 paper).
     zero_heuristic : bool
