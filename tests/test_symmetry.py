@@ -250,6 +250,19 @@ def test_regime_a_with_a_symmetric_target_set():
         gt = a.maps["t"] @ np.concatenate([[1.0], xt])
         assert red.evaluate(a.vmap["s0"], gx[1:], gt[1:]) == pytest.approx(
             red.evaluate("s0", x, xt), rel=1e-8, abs=1e-8)
+    # Dirac push-ups at the images of one point: x_t uniform on the (invariant) target set is
+    # accepted; a fixed target point that is not invariant is not
+    pts = [C + np.linalg.matrix_power(ROT, k) @ (3.5 * DIRS[0] + [0.0, 0.3]) for k in range(4)]
+    pts += [C + MIR @ (p - C) for p in pts]
+    names = [f"s{k}" for k in range(4)] + [f"s{(-k) % 4}" for k in range(4)]
+    dirac = [PushUp.dirac(v, p, weight=0.125) for v, p in zip(names, pts)]
+    red = synthesize_cost_to_go(g2, "t", push_up=dirac, symmetry=group)
+    full = synthesize_cost_to_go(g2, "t", push_up=dirac)
+    assert red.objective == pytest.approx(full.objective, rel=1e-6, abs=1e-7)
+    xt_fixed = C + np.array([0.1, 0.0])
+    fixed = [PushUp.dirac(v, p, weight=0.125, x_target=xt_fixed) for v, p in zip(names, pts)]
+    with pytest.raises(GCSModelError, match="push-up is not invariant"):
+        synthesize_cost_to_go(g2, "t", push_up=fixed, symmetry=group)
 
 
 def test_save_load_round_trip_keeps_the_group_order(graph, pair, tmp_path):

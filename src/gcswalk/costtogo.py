@@ -1173,18 +1173,29 @@ def _check_push_up_invariant(orb: _symmetry.Orbits, entries: list[PushUp], gcs, 
 
     Uniform entries are compared by weight: the uniform distribution on a set maps onto the
     uniform distribution on its image, and the sets were checked to map onto each other (their
-    moments may be sampled, so they are not compared).  The weighted moments of the other
-    entries (Dirac, custom moments) must map onto the image vertex's.
+    moments may be sampled, so they are not compared).  The same holds for the uniform
+    distribution of ``x_t`` on the target set in regime A.  The weighted moments of the other
+    entries (Dirac points, custom moments: exact data) must map onto the image vertex's, over
+    ``[1; x]``, or over ``[1; x; x_t]`` for entries with a fixed target point or joint moments.
     """
     moments = moments or _moments_cache(gcs, regime, opts)
     uni: dict[str, float] = {}
-    exp: dict[str, np.ndarray] = {}
+    exact: dict[tuple[str, bool], np.ndarray] = {}
     for p in entries:
         if p.kind == "uniform":
             uni[p.vertex] = uni.get(p.vertex, 0.0) + p.weight
+            continue
+        n = gcs.vertex(p.vertex).dim
+        joint = regime.name == "A" and (p.x_target is not None or p.mean.size == n + regime.n_t)
+        if joint:
+            M = moments(p)
         else:
-            M = p.weight * moments(p)
-            exp[p.vertex] = exp[p.vertex] + M if p.vertex in exp else M
+            M = np.zeros((1 + n, 1 + n))
+            M[0, 0] = 1.0
+            M[0, 1:] = M[1:, 0] = p.mean
+            M[1:, 1:] = p.second_moment
+        key = (p.vertex, joint)
+        exact[key] = exact[key] + p.weight * M if key in exact else p.weight * M
     mtol = max(tol, 1e-7)
     for i in range(1, orb.order):
         a = orb.elements[i]
@@ -1196,10 +1207,11 @@ def _check_push_up_invariant(orb: _symmetry.Orbits, entries: list[PushUp], gcs, 
                     f"its image {w!r} {uni.get(w, 0.0):g} (give every vertex of an orbit the "
                     "same push-up)"
                 )
-        for v, M in exp.items():
+        for (v, joint), M in exact.items():
             w = a.vmap[v]
-            G = _potential_map(orb, v, regime, element=i)
-            if w not in exp or not _symmetry.scaled_close(G @ M @ G.T, exp[w], mtol):
+            G = _potential_map(orb, v, regime, element=i) if joint else a.maps[v]
+            if (w, joint) not in exact or not _symmetry.scaled_close(G @ M @ G.T,
+                                                                     exact[(w, joint)], mtol):
                 raise GCSModelError(
                     f"symmetry: the push-up is not invariant: the moments of {v!r} do not map "
                     f"onto those of {w!r} (give every vertex of an orbit the same push-up)"
