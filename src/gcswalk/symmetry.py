@@ -482,8 +482,7 @@ def _check(gcs: GraphOfConvexSets, g: GraphAutomorphism, target: str | None, tol
 # ================================================================================= the group
 @dataclass(frozen=True, eq=False)
 class Element:
-    """One group element: vertex images and homogeneous state maps ``[1; x_v] -> [1; x_pi(v)]``.
-    """
+    """One group element: vertex images and homogeneous maps ``[1; x_v] -> [1; x_pi(v)]``."""
 
     vmap: Mapping[str, str]
     maps: Mapping[str, np.ndarray]  # v -> [1; x_v] -> [1; x_{pi(v)}]
@@ -495,8 +494,9 @@ class Element:
         return Element(vm, mp)
 
     def key(self, names: Sequence[str]) -> tuple:
+        """Hashable identity: vertex images and the maps rounded to 1e-6 (``-0`` as ``0``)."""
         arr = np.concatenate([self.maps[v].ravel() for v in names])
-        return (tuple(self.vmap[v] for v in names), np.round(arr, 6).tobytes())
+        return (tuple(self.vmap[v] for v in names), (np.round(arr, 6) + 0.0).tobytes())
 
 
 def enumerate_group(gcs: GraphOfConvexSets, group: SymmetryGroup) -> list[Element]:
