@@ -44,6 +44,7 @@ from .sets import (
     Point,
     intersect,
 )
+from .symmetry import GraphAutomorphism, SymmetryGroup, check_automorphism
 from .verify import Verification, verify_walk
 
 __version__ = "0.1.0"
@@ -61,6 +62,7 @@ __all__ = [
     "FingerprintMismatchError",
     "GCSModelError",
     "GCSWalkError",
+    "GraphAutomorphism",
     "GraphOfConvexSets",
     "HPolytope",
     "InfeasibleQueryError",
@@ -74,6 +76,7 @@ __all__ = [
     "SolverError",
     "SolverSettings",
     "Status",
+    "SymmetryGroup",
     "SynthesisError",
     "SynthesisOptions",
     "Timings",
@@ -82,6 +85,7 @@ __all__ = [
     "WalkPlanner",
     "WalkResult",
     "__version__",
+    "check_automorphism",
     "check_bellman",
     "constant_cost",
     "edge_l2_distance",
