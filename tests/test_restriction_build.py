@@ -297,3 +297,30 @@ def test_substituted_copies_give_the_same_program_optimum():
             for j, i in _copies(e).items():
                 assert y1[j] == y0[i]
     assert checked >= 10 and merged >= 1
+
+
+def test_terminal_factor_solves_agree_on_every_path():
+    # first solve (values written into the placeholders), re-solve (solver updated in place),
+    # and a solve while another thread holds the program (a private copy of A) agree
+    from gcswalk._conic import FINAL_SETTINGS
+
+    g = mixed_graph()
+    walk = ("s", "a", "b")
+    rng = np.random.default_rng(3)
+    F1, F2 = rng.normal(size=(2, 2, 3))
+
+    def fresh():
+        return WalkProgram(g, walk, g.walk_edges(walk), target_point=False, terminal_rows=2)
+
+    ref = fresh().solve([0.0, 0.0], F=F2, settings=FINAL_SETTINGS)
+    prog = fresh()
+    prog.solve([0.0, 0.0], F=F1, settings=FINAL_SETTINGS)
+    again = prog.solve([0.0, 0.0], F=F2, settings=FINAL_SETTINGS)
+    busy = fresh()
+    with busy.conic._lock:
+        copied = busy.solve([0.0, 0.0], F=F2, settings=FINAL_SETTINGS)
+    for sol in (again, copied):
+        assert sol.objective == pytest.approx(ref.objective, abs=1e-7)
+        np.testing.assert_allclose(sol.x, ref.x, atol=1e-4)
+    assert ref.objective != pytest.approx(
+        fresh().solve([0.0, 0.0], F=F1, settings=FINAL_SETTINGS).objective, abs=1e-3)

@@ -434,12 +434,14 @@ def _csc(rows: np.ndarray, cols: np.ndarray, vals: np.ndarray, shape) -> sp.csc_
         key = cols * max(m, 1) + rows
         order = np.argsort(key, kind="stable")
         key, vals = key[order], np.asarray(vals, dtype=float)[order]
-        first = np.ones(key.size, dtype=bool)
-        first[1:] = key[1:] != key[:-1]
-        starts = np.flatnonzero(first)
-        data = np.add.reduceat(vals, starts)
-        key = key[starts]
-        r, c = key % max(m, 1), key // max(m, 1)
+        repeated = key[1:] == key[:-1]
+        if repeated.any():
+            starts = np.flatnonzero(np.concatenate([[True], ~repeated]))
+            data = np.add.reduceat(vals, starts)
+            key = key[starts]
+            r, c = key % max(m, 1), key // max(m, 1)
+        else:
+            data, r, c = vals, rows[order], cols[order]
     else:
         data, r, c = np.zeros(0), rows, cols
     # 32-bit indices when they fit: scipy would otherwise downcast them itself (twice the time)
@@ -453,7 +455,8 @@ class ConicProgram:
     """Assembled conic data; :meth:`solve` runs Clarabel and reports status and timings.
 
     ``b`` and ``q`` may be modified between solves (e.g. a new start point), and so may the
-    values of ``A.data`` as long as the sparsity pattern is unchanged.
+    values of ``A.data`` as long as the sparsity pattern is unchanged.  Entries that a solve
+    sets through ``A_values`` are placeholders: a solve may leave its values there.
     """
 
     def __init__(self, P, q, A, b, cones, constant: float = 0.0, tags=None) -> None:
@@ -501,12 +504,23 @@ class ConicProgram:
             finally:
                 self._lock.release()
             return self._solution(sol, t0, t1, t2)
-        A = self.A
-        if A_values is not None:
+        cs = settings.to_clarabel()
+        if A_values is None:
+            solver = clarabel.DefaultSolver(self.P, self.q, self.A, b, self.cones, cs)
+        elif self._lock.acquire(False):
+            # the entries at A_values' positions are placeholders that every solve overwrites,
+            # so they are written in place (no copy of A) while this thread builds its solver
+            try:
+                self.A.data[A_values[0]] = A_values[1]
+                solver = clarabel.DefaultSolver(self.P, self.q, self.A, b, self.cones, cs)
+            finally:
+                self._lock.release()
+        else:
+            A = self.A
             data = A.data.copy()
             data[A_values[0]] = A_values[1]
             A = sp.csc_matrix((data, A.indices, A.indptr), shape=A.shape)
-        solver = clarabel.DefaultSolver(self.P, self.q, A, b, self.cones, settings.to_clarabel())
+            solver = clarabel.DefaultSolver(self.P, self.q, A, b, self.cones, cs)
         t1 = time.perf_counter()
         sol = solver.solve()
         t2 = time.perf_counter()

@@ -501,7 +501,8 @@ class WalkProgram:
     ) -> ConicSolution:
         """Solve from ``x_source`` (to ``x_target``), with terminal factor ``F`` if compiled so.
 
-        The compiled data is not modified, so one program may be solved from several threads.
+        The compiled data is not modified (but for the terminal factor's placeholder entries
+        of ``A``, which every solve sets), so one program may be solved from several threads.
         """
         c = self.conic
         b = c.b.copy()
