@@ -77,8 +77,12 @@ class QuadraticCost:
         return self.Q.shape[0]
 
     def min_eigenvalue(self) -> float:
-        """Smallest eigenvalue of ``Q`` (``inf`` for a 0-dimensional cost)."""
-        return float(np.linalg.eigvalsh(self.Q).min()) if self.dim else np.inf
+        """Smallest eigenvalue of ``Q`` (``inf`` for a 0-dimensional cost; computed once)."""
+        got = self.__dict__.get("_min_eig")
+        if got is None:
+            got = self.__dict__["_min_eig"] = \
+                float(np.linalg.eigvalsh(self.Q).min()) if self.dim else np.inf
+        return got
 
     def check(self, where: str, dim: int) -> None:
         """Raise :class:`GCSModelError` naming ``where`` if the size is wrong or Q is not PSD."""
