@@ -62,11 +62,7 @@ def reference_conic(gcs, walk, edges, *, target_point, terminal_rows, free_sourc
     if target_point:
         b.add_equalities(iy[K], np.eye(nK), np.zeros(nK), tag="tgt")
     if terminal_rows:
-        r = terminal_rows
-        s = b.add_variables(r)
-        b.add_equalities(np.concatenate([s, iy[K]]), np.hstack([np.eye(r), np.ones((r, nK))]),
-                         np.zeros(r), tag="J")
-        b.add_quadratic(s, np.eye(r))
+        b.add_quadratic_pattern(iy[K])
     return b.build(), iy, iu
 
 
@@ -148,19 +144,34 @@ def test_stitched_build_equals_the_plain_builder(graph):
                                                atol=1e-12)
 
 
-def test_terminal_positions_address_the_placeholder_block():
+def test_terminal_cost_is_a_block_of_P_on_the_last_point():
+    # the placeholder block covers every pair of the last point's columns, and a solve with F
+    # has the objective of the program with the terminal cost written out as a quadratic term
+    from gcswalk._conic import FINAL_SETTINGS, ConicProgram
+
     g = mixed_graph()
-    prog = WalkProgram(g, ("s", "a", "b"), g.walk_edges(("s", "a", "b")), target_point=False,
-                       terminal_rows=2)
-    A = prog.conic.A
-    lo, hi = prog.conic.tags["J"][0]
+    walk = ("s", "a", "b")
+    prog = WalkProgram(g, walk, g.walk_edges(walk), target_point=False, terminal_rows=2)
+    c = prog.conic
+    P0, q0 = c.P.copy(), c.q.copy()  # before a solve writes F's values into the placeholders
     last = prog.iy[-1]
-    pos = prog._J_pos_flat.reshape(hi - lo, len(last))
-    dense = A.toarray()
-    for r in range(hi - lo):
-        for j, col in enumerate(last):
-            assert A.indices[pos[r, j]] == lo + r
-            assert A.data[pos[r, j]] == dense[lo + r, col] == 1.0
+    pattern = P0.copy()
+    pattern.data[:] = 1.0
+    assert np.all(pattern.toarray()[np.ix_(last, last)][np.triu_indices(len(last))] == 1.0)
+    F = np.array([[0.5, 1.0, -2.0], [-1.0, 0.3, 0.7]])
+    sol = prog.solve([0.0, 0.0], F=F, settings=FINAL_SETTINGS)
+    b = ConicBuilder()
+    b.add_variables(c.num_variables)
+    b.add_quadratic(last, F[:, 1:].T @ F[:, 1:], 2.0 * F[:, 1:].T @ F[:, 0],
+                    float(F[:, 0] @ F[:, 0]))
+    extra = b.build()
+    ref = ConicProgram(P0 + extra.P, q0 + extra.q, c.A, c.b.copy(), c.cones,
+                       c.constant + extra.constant)
+    ref.b[slice(*c.tags["src"][0])] = 0.0
+    want = ref.solve(FINAL_SETTINGS)
+    assert want.status == sol.status == "solved"
+    assert sol.objective == pytest.approx(want.objective, abs=1e-7)
+    np.testing.assert_allclose(sol.x, want.x, atol=1e-5)
 
 
 def test_edge_overrides_get_their_own_pieces():

@@ -235,6 +235,16 @@ class ConicBuilder:
             self._q.append((cols, np.asarray(q, dtype=float)))
         self.constant += c
 
+    def add_quadratic_pattern(self, cols) -> None:
+        """Zero-valued entries of ``P`` on every pair of ``cols``, kept in the sparsity pattern.
+
+        Placeholders for a quadratic term whose values each solve sets (``P_values`` of
+        :meth:`ConicProgram.solve`), such as a terminal cost that depends on the query.
+        """
+        cols = np.asarray(cols, dtype=np.int64)
+        k = cols.size
+        self._P.append((np.repeat(cols, k), np.tile(cols, k), np.zeros(k * k)))
+
     def add_linear(self, cols, q) -> None:
         """Objective term ``q^T x[cols]``."""
         self._q.append((np.asarray(cols, dtype=int), np.asarray(q, dtype=float)))
@@ -455,8 +465,9 @@ class ConicProgram:
     """Assembled conic data; :meth:`solve` runs Clarabel and reports status and timings.
 
     ``b`` and ``q`` may be modified between solves (e.g. a new start point), and so may the
-    values of ``A.data`` as long as the sparsity pattern is unchanged.  Entries that a solve
-    sets through ``A_values`` are placeholders: a solve may leave its values there.
+    values of ``P.data`` and ``A.data`` as long as the sparsity pattern is unchanged.  Entries
+    of ``P`` that a solve sets through ``P_values`` are placeholders: a solve may leave its
+    values there.
     """
 
     def __init__(self, P, q, A, b, cones, constant: float = 0.0, tags=None) -> None:
@@ -473,16 +484,16 @@ class ConicProgram:
         self.num_variables = P.shape[0]
         self.num_rows = A.shape[0]
 
-    def solve(self, settings: SolverSettings, *, b=None, A_values=None) -> ConicSolution:
+    def solve(self, settings: SolverSettings, *, b=None, q=None, P_values=None) -> ConicSolution:
         """Solve with Clarabel; never raises on solver failure, read ``status`` instead.
 
         Parameters
         ----------
         settings : SolverSettings
-        b : numpy.ndarray, optional
-            Right-hand side for this solve (default: the stored ``b``).
-        A_values : (positions, values), optional
-            New values of some entries of ``A.data`` for this solve (same sparsity).
+        b, q : numpy.ndarray, optional
+            Right-hand side and linear cost for this solve (default: the stored ones).
+        P_values : (positions, values), optional
+            Values of some entries of ``P.data`` for this solve (same sparsity).
 
         The first solve keeps its Clarabel solver; later solves with the same settings update
         its data in place instead of rebuilding it (when Clarabel allows it and no other thread
@@ -494,10 +505,12 @@ class ConicProgram:
         if self._solver is not None and self._settings is settings and self._lock.acquire(False):
             solver = self._solver
             try:
-                if A_values is None:
-                    solver.update(b=b)
+                if P_values is not None:
+                    solver.update(b=b, q=self.q if q is None else q, P=P_values)
+                elif q is not None:
+                    solver.update(b=b, q=q)
                 else:
-                    solver.update(b=b, A=A_values)
+                    solver.update(b=b)
                 t1 = time.perf_counter()
                 sol = solver.solve()
                 t2 = time.perf_counter()
@@ -505,22 +518,23 @@ class ConicProgram:
                 self._lock.release()
             return self._solution(sol, t0, t1, t2)
         cs = settings.to_clarabel()
-        if A_values is None:
-            solver = clarabel.DefaultSolver(self.P, self.q, self.A, b, self.cones, cs)
+        q = self.q if q is None else q
+        if P_values is None:
+            solver = clarabel.DefaultSolver(self.P, q, self.A, b, self.cones, cs)
         elif self._lock.acquire(False):
-            # the entries at A_values' positions are placeholders that every solve overwrites,
-            # so they are written in place (no copy of A) while this thread builds its solver
+            # the entries at P_values' positions are placeholders that every solve overwrites,
+            # so they are written in place (no copy of P) while this thread builds its solver
             try:
-                self.A.data[A_values[0]] = A_values[1]
-                solver = clarabel.DefaultSolver(self.P, self.q, self.A, b, self.cones, cs)
+                self.P.data[P_values[0]] = P_values[1]
+                solver = clarabel.DefaultSolver(self.P, q, self.A, b, self.cones, cs)
             finally:
                 self._lock.release()
         else:
-            A = self.A
-            data = A.data.copy()
-            data[A_values[0]] = A_values[1]
-            A = sp.csc_matrix((data, A.indices, A.indptr), shape=A.shape)
-            solver = clarabel.DefaultSolver(self.P, self.q, A, b, self.cones, cs)
+            P = self.P
+            data = P.data.copy()
+            data[P_values[0]] = P_values[1]
+            P = sp.csc_matrix((data, P.indices, P.indptr), shape=P.shape)
+            solver = clarabel.DefaultSolver(P, q, self.A, b, self.cones, cs)
         t1 = time.perf_counter()
         sol = solver.solve()
         t2 = time.perf_counter()

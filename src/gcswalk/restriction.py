@@ -10,11 +10,13 @@ For a sequence ``w_0, ..., w_K`` with points ``y_0..y_K`` and edge variables ``u
 Polytopes are linear rows, ellipsoids and norm costs second-order cones, points equalities; the
 result is a QP/SOCP assembled directly as sparse Clarabel data.  A compiled
 :class:`WalkProgram` only swaps numbers between solves: the source point and target point are
-entries of ``b`` and the terminal factor ``F`` entries of ``A`` and ``b``.
+entries of ``b``; the terminal cost ``||F [1; y_K]||^2`` is a block of ``P`` on ``y_K`` (fixed
+positions, values set per solve) and entries of ``q``.
 """
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 import time
@@ -333,22 +335,28 @@ def _set_piece(vertex):
     return got[1]
 
 
-def _fixed_piece(kind: str, n: int, r: int = 0):
-    """The source / target equality (``y = parameter``) or the terminal rows, by size."""
-    key = (kind, n, r)
+def _fixed_piece(kind: str, n: int):
+    """The source / target equality (``y = parameter``) or the terminal cost pattern, by size."""
+    key = (kind, n)
     got = _FIXED_PIECES.get(key)
     if got is None:
         b = ConicBuilder()
         if kind == "J":
-            s, y = b.add_variables(r), b.add_variables(n)
-            # s - F_x y_K = F_0, with a dense placeholder so the sparsity pattern is fixed
-            b.add_equalities(np.concatenate([s, y]), np.hstack([np.eye(r), np.ones((r, n))]),
-                             np.zeros(r), tag="J")
-            b.add_quadratic(s, np.eye(r))
+            # ||F [1; y_K]||^2 enters P and q; its values are set by every solve
+            b.add_quadratic_pattern(b.add_variables(n))
         else:
             b.add_equalities(b.add_variables(n), np.eye(n), np.zeros(n), tag=kind)
         got = _FIXED_PIECES[key] = b.piece()
     return got
+
+
+@functools.lru_cache(maxsize=64)
+def _triu(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """``np.triu_indices(n)``, read-only and kept per size."""
+    ia, ib = np.triu_indices(n)
+    ia.setflags(write=False)
+    ib.setflags(write=False)
+    return ia, ib
 
 
 def _arange(n: int) -> np.ndarray:
@@ -374,8 +382,8 @@ class WalkProgram:
     Not thread-safe: give each thread its own program.
 
     Building stitches together pieces compiled once per edge (:class:`_Step`): variables are
-    ``y_0..y_K``, then ``u_1..u_K``, then the norm-cost epigraph variables step by step, then
-    the terminal variables; rows are grouped by cone, step by step inside a group.  Linear rows
+    ``y_0..y_K``, then ``u_1..u_K``, then the norm-cost epigraph variables step by step; rows
+    are grouped by cone, step by step inside a group.  Linear rows
     of ``X_{w_i}`` that the edge's copies make identical to rows of ``X_{w_{i-1}}`` are left
     out when ``y_{i-1}`` is itself constrained to ``X_{w_{i-1}}`` (every step but a first one
     from a fixed source): the feasible set and the optimum are unchanged, the program is
@@ -416,7 +424,7 @@ class WalkProgram:
                  for i, e in enumerate(self.edges)]
         ny = [v.dim for v in verts]
         # columns: the new (free) coordinates of y_0..y_K, then u_1..u_K, then the epigraph
-        # variables step by step, then the terminal ones (plain Python offsets: few integers)
+        # variables step by step (plain Python offsets: a few dozen integers)
         oy = [0, *itertools.accumulate([ny[0]] + [st.free.size for st in steps])]
         ou = list(itertools.accumulate([st.d for st in steps], initial=oy[-1]))
         n = ou[-1]
@@ -462,11 +470,9 @@ class WalkProgram:
             starts.append(sy[K])
             lengths.append(nK)
         if terminal_rows:
-            r = terminal_rows
-            pieces.append(_fixed_piece("J", nK, r))
-            starts += [NY + n, sy[K]]
-            lengths += [r, nK]
-            n += r
+            pieces.append(_fixed_piece("J", nK))
+            starts.append(sy[K])
+            lengths.append(nK)
         self._ext = np.concatenate([ycol, _arange(n)])
         colmap = self._ext[_ranges(starts, lengths)]
         colbase = np.array([0, *itertools.accumulate([p.ncols for p in pieces[:-1]])],
@@ -476,15 +482,21 @@ class WalkProgram:
         self._src_rows = None if free_source else slice(*self.conic.tags["src"][0])
         self._tgt_rows = slice(*self.conic.tags["tgt"][0]) if target_point else None
         if terminal_rows:
-            lo, hi = self.conic.tags["J"][0]
-            self._J_rows = slice(lo, hi)
+            # the terminal cost on the distinct columns of y_K, increasing (a column shared by
+            # coordinates of y_K carries the sum of their F columns): upper-triangle positions
             cK = self.iy[K]
-            cols, inverse = np.unique(cK, return_inverse=True)
-            if cols.size == cK.size:
-                cols, self._J_merge = cK, None
-            else:  # a column shared by coordinates of y_K carries the sum of their F columns
+            order = np.argsort(cK, kind="stable")
+            cols = cK[order]
+            if (cols[1:] != cols[:-1]).all():  # distinct: F's columns in increasing order
+                self._J_merge = None if (order[1:] > order[:-1]).all() else order
+            else:
+                cols, inverse = np.unique(cK, return_inverse=True)
                 self._J_merge = np.eye(cols.size)[inverse]
-            self._J_pos_flat = _data_positions(self.conic.A, np.arange(lo, hi), cols).ravel()
+            self._J_cols = cols
+            ia, ib = _triu(cols.size)
+            self._J_upper = (ia, ib)
+            self._J_pos = _data_positions(self.conic.P, cols[ia], cols[ib])
+            self._J_base = self.conic.P.data[self._J_pos].copy()  # the other cost terms there
         self.build_time = time.perf_counter() - t0
 
     @property
@@ -502,7 +514,7 @@ class WalkProgram:
         """Solve from ``x_source`` (to ``x_target``), with terminal factor ``F`` if compiled so.
 
         The compiled data is not modified (but for the terminal factor's placeholder entries
-        of ``A``, which every solve sets), so one program may be solved from several threads.
+        of ``P``, which every solve sets), so one program may be solved from several threads.
         """
         c = self.conic
         b = c.b.copy()
@@ -512,14 +524,22 @@ class WalkProgram:
             if x_target is None:
                 raise GCSModelError("this program was compiled for a target point")
             b[self._tgt_rows] = x_target
-        values = None
-        if self.terminal_rows:
-            if F is None or F.shape != (self.terminal_rows, 1 + self.nK):
-                raise GCSModelError("terminal factor F has the wrong shape")
-            b[self._J_rows] = F[:, 0]
-            Fx = F[:, 1:] if self._J_merge is None else F[:, 1:] @ self._J_merge
-            values = (self._J_pos_flat, -Fx.ravel())
-        return c.solve(settings, b=b, A_values=values)
+        if not self.terminal_rows:
+            return c.solve(settings, b=b)
+        if F is None or F.shape != (self.terminal_rows, 1 + self.nK):
+            raise GCSModelError("terminal factor F has the wrong shape")
+        # ||F0 + Fx y||^2 = y^T Fx^T Fx y + 2 F0^T Fx y + F0^T F0 (Clarabel's P is twice Q)
+        F0, Fx = F[:, 0], F[:, 1:]
+        merge = self._J_merge
+        if merge is not None:  # a permutation (index array) or a column merge (matrix)
+            Fx = Fx[:, merge] if merge.ndim == 1 else Fx @ merge
+        G = Fx.T @ Fx
+        ia, ib = self._J_upper
+        q = c.q.copy()
+        q[self._J_cols] += 2.0 * (Fx.T @ F0)
+        sol = c.solve(settings, b=b, q=q,
+                      P_values=(self._J_pos, self._J_base + 2.0 * G[ia, ib]))
+        return sol._replace(objective=sol.objective + float(F0 @ F0))
 
     def unpack(self, x: np.ndarray) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
         """Split a solution vector into points ``y_0..y_K`` and edge values ``u_1..u_K``."""
@@ -587,16 +607,15 @@ class WalkProgram:
         return out
 
 
-def _data_positions(A, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
-    """Indices into ``A.data`` (CSC) of the entries (rows x cols), shaped (len(rows), len(cols))."""
-    m = max(A.shape[0], 1)
+def _data_positions(M, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    """Indices into ``M.data`` (CSC) of the stored entries ``(rows[k], cols[k])``."""
+    m = max(M.shape[0], 1)
     # CSC with sorted indices: the keys col * m + row of the stored entries are increasing
-    keys = np.repeat(np.arange(A.shape[1], dtype=np.int64), np.diff(A.indptr)) * m + A.indices
-    want = (np.asarray(cols, dtype=np.int64)[None, :] * m
-            + np.asarray(rows, dtype=np.int64)[:, None])
+    keys = np.repeat(np.arange(M.shape[1], dtype=np.int64), np.diff(M.indptr)) * m + M.indices
+    want = np.asarray(cols, dtype=np.int64) * m + np.asarray(rows, dtype=np.int64)
     pos = np.searchsorted(keys, want)
     if np.any(pos >= keys.size) or np.any(keys[np.minimum(pos, keys.size - 1)] != want):
-        raise AssertionError("terminal block not found in A")  # internal invariant
+        raise AssertionError("terminal block not found")  # internal invariant
     return pos
 
 

@@ -568,6 +568,14 @@ class WalkPlanner:
         return False
 
     # ------------------------------------------------------------------------------ drivers
+    def _key(self, score: float, child: _Node) -> float:
+        """Queue priority of ``child``: its score, less the candidate solves' tolerance for a
+        finished walk, so that a tie within solver accuracy goes to the walk at the target."""
+        if child.vertex != self.target:
+            return score
+        st = self.options.candidate_settings
+        return score - (st.tol_gap_abs + st.tol_gap_rel * abs(score))
+
     def _greedy(self, run: _Run, source: str, x_source, stats):
         opts = self.options
         root = _Node((source,), (x_source,), (), 0.0, (source,))
@@ -596,7 +604,7 @@ class WalkPlanner:
             level = []
             for score, child in children:
                 counter += 1
-                level.append((score, counter, child))
+                level.append((self._key(score, child), counter, child))
             heapq.heapify(level)
             levels.append(level)
         return Status.INFEASIBLE, None
@@ -630,7 +638,7 @@ class WalkPlanner:
             for score, child in children:
                 counter += 1
                 f = score if opts.prefix_reoptimization else node.g + score
-                heapq.heappush(pq, (f, counter, child))
+                heapq.heappush(pq, (self._key(f, child), counter, child))
         return Status.INFEASIBLE, None
 
     def _search_result(self, node: _Node, status: str = Status.SOLVED) -> WalkResult:
