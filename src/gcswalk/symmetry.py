@@ -134,25 +134,22 @@ class GraphAutomorphism:
 
     def state_map(self, vertex: str, dim: int) -> np.ndarray:
         """Homogeneous map ``[1; x_v] -> [1; x_{pi(v)}]`` of size ``1 + dim``."""
-        if vertex not in self.state_maps:
-            return np.eye(1 + dim)
-        M, c = self.state_maps[vertex]
-        if M.shape[0] != dim:
-            raise GCSModelError(
-                f"symmetry {self.name!r}: state map of {vertex!r} has size {M.shape[0]}, the "
-                f"vertex has dimension {dim}"
-            )
-        return _homogeneous(M, c)
+        return self._homogeneous_map(self.state_maps, vertex, dim,
+                                     f"state map of {vertex!r}", "the vertex")
 
     def edge_var_map(self, key: tuple[str, str], dim: int) -> np.ndarray:
         """Homogeneous map ``[1; u_e] -> [1; u_{pi(e)}]`` of size ``1 + dim``."""
-        if key not in self.edge_var_maps:
+        return self._homogeneous_map(self.edge_var_maps, key, dim, f"edge map of {key!r}",
+                                     "the edge variable")
+
+    def _homogeneous_map(self, maps, key, dim: int, what: str, owner: str) -> np.ndarray:
+        if key not in maps:
             return np.eye(1 + dim)
-        M, c = self.edge_var_maps[key]
+        M, c = maps[key]
         if M.shape[0] != dim:
             raise GCSModelError(
-                f"symmetry {self.name!r}: edge map of {key!r} has size {M.shape[0]}, the edge "
-                f"variable has dimension {dim}"
+                f"symmetry {self.name!r}: {what} has size {M.shape[0]}, {owner} has "
+                f"dimension {dim}"
             )
         return _homogeneous(M, c)
 
