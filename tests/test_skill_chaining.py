@@ -362,6 +362,45 @@ def test_infeasible_subsequences_are_exactly_infeasible(gcs):
     assert set(opts.prohibited_subsequences) == bad | set(sc.PROHIBITED)
 
 
+def test_target_filter_rejects_only_infeasible_walks(gcs):
+    # target_fits is a proof of infeasibility: every walk it rejects has no feasible point,
+    # and on these random walks it rejects most of the infeasible ones
+    from gcswalk._conic import CANDIDATE_SETTINGS
+    from gcswalk.restriction import compile_walk
+
+    rng = np.random.default_rng(4)
+    insts = sc.random_instances(20, 3)
+    rejected = infeasible = 0
+    for k in range(150):
+        inst = insts[k % len(insts)]
+        walk = [inst.source_vertex()]
+        for _ in range(int(rng.integers(1, 10))):
+            nxt = [v for v in gcs.successors(walk[-1]) if v != sc.TARGET]
+            walk.append(nxt[rng.integers(len(nxt))])
+        if sc.TARGET not in gcs.successors(walk[-1]):
+            continue
+        walk = (*walk, sc.TARGET)
+        x0 = inst.initial_state()
+        prog, _ = compile_walk(gcs, walk, cache={})
+        ok = prog.solve(x0, settings=CANDIDATE_SETTINGS).status in Status.OK
+        infeasible += not ok
+        if not sc.target_fits(walk, x0):
+            rejected += 1
+            assert not ok, walk
+    assert infeasible >= 20 and rejected >= infeasible // 2
+    assert sc.target_fits(("source 012", "move arm 012"), np.zeros(12))  # not at the target
+
+
+def test_target_filter_keeps_the_search_result(ctg):
+    # the filter only skips solves that would fail: same walk and cost, fewer solves
+    inst = sc.random_instances(50, 0)[49]
+    on = sc.run_trial(inst, ctg, sc.search_options())
+    off = sc.run_trial(inst, ctg, sc.search_options(candidate_filter=None))
+    assert on["success"] and off["success"]
+    assert on["walk"] == off["walk"] and on["cost"] == pytest.approx(off["cost"], abs=1e-9)
+    assert on["expansions"] == off["expansions"] and on["num_solves"] < off["num_solves"]
+
+
 # ------------------------------------------------------------------------------------ symmetry
 def test_symmetry_group_maps_the_graph_onto_itself(gcs):
     from gcswalk.symmetry import check_automorphism, orbits

@@ -92,6 +92,11 @@ class SearchOptions:
     postprocess_hook : callable, optional
         ``hook(gcs, result) -> WalkResult | None`` run last; a successful returned result
         replaces the walk (e.g. re-timing).
+    candidate_filter : callable, optional
+        ``filter(walk, x_source) -> bool``: ``False`` declares the candidate walk (from the
+        source, started at ``x_source``) infeasible, so the search skips it without a solve.
+        It must only reject walks that have no feasible point: a problem's exact discrete
+        bookkeeping, e.g. the object sizes that a sequence of flips leaves (skill chaining).
     time_limit : float
         Wall-clock limit in seconds; exceeding it returns status ``timeout``.
     parallel : {"serial", "threads", "processes"}
@@ -124,6 +129,7 @@ class SearchOptions:
     max_cycle_candidates: int = 500
     max_cycle_passes: int = 10
     postprocess_hook: Callable | None = field(default=None, compare=False)
+    candidate_filter: Callable | None = field(default=None, compare=False)
     time_limit: float = math.inf
     parallel: str = "serial"
     n_workers: int | None = None
@@ -412,11 +418,15 @@ class WalkPlanner:
         out.reverse()
         return out
 
-    def _candidates(self, node: _Node) -> list[tuple[str, ...]]:
-        """The node's candidates, filtered by visit caps, prohibited lists and the table."""
+    def _candidates(self, node: _Node, x_source) -> list[tuple[str, ...]]:
+        """The node's candidates, filtered by visit caps, prohibited lists, the options'
+        candidate filter and the table."""
         prefix = node.walk[:-1]
         start = len(node.walk)
         out = self._k_walks(node.vertex, lambda seq: self.allowed(prefix + seq, start))
+        keep = self.options.candidate_filter
+        if keep is not None:
+            out = [w for w in out if keep(prefix + w, x_source)]
         if node.goal_tested:
             out = [w for w in out if w != (node.vertex, self.target)]
         if self._table is not None:
@@ -459,7 +469,7 @@ class WalkPlanner:
     def _expand(self, run: _Run, node: _Node, x_source) -> list[tuple[float, _Node]]:
         """Solve every candidate of ``node``; return (score, child) in candidate order."""
         opts = self.options
-        cands = self._candidates(node)
+        cands = self._candidates(node, x_source)
         prefix_mode = self._prefix_mode(node)
         tasks = []
         for c in cands:
@@ -509,6 +519,8 @@ class WalkPlanner:
                 continue
             walk = (*child.walk, self.target)
             if not self.allowed(walk, len(child.walk)):
+                continue
+            if opts.candidate_filter is not None and not opts.candidate_filter(walk, x_source):
                 continue
             child.goal_tested = True
             tested.append(child)

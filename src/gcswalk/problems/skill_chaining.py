@@ -85,6 +85,7 @@ __all__ = [
     "symmetry_group",
     "synthesis_options",
     "synthesize",
+    "target_fits",
     "terminal_matrix",
 ]
 
@@ -797,6 +798,40 @@ def symmetry_group(mirror: bool = True):
     return SymmetryGroup(tuple(gens))
 
 
+# ---------------------------------------------------------------------- candidate filter
+def target_fits(walk: Sequence[str], x_source, tol: float = 1e-6) -> bool:
+    """Whether a walk ending at the target can leave every object inside the target interval.
+
+    Sizes and the interval are copied along every edge, a flip of object ``i`` swaps
+    ``(w_i, h_i)`` and moves its centre by ``-(w_i + h_i)`` (left) or ``+(w_i + h_i)``
+    (right), and only a pick-and-place of ``i`` sets its centre freely.  So the half-widths at
+    the target, and the centre of every object the walk never picks, follow from the source
+    point and the walk's vertices alone.  The target set needs ``2 sum_i w_i <= t_u - t_b``
+    and ``t_b <= x_i - w_i``, ``x_i + w_i <= t_u``.  ``False`` proves the walk infeasible (the
+    search's ``candidate_filter``); walks ending elsewhere pass.
+    """
+    if walk[-1] != TARGET or walk[0] == TARGET:
+        return True
+    lay = _layout_of(walk[0])  # every vertex but the target carries x, w, h, t_b, t_u
+    x = np.asarray(x_source, dtype=float)
+    c = [float(x[lay[f"x{i}"]]) for i in range(3)]
+    w = [float(x[lay[f"w{i}"]]) for i in range(3)]
+    h = [float(x[lay[f"h{i}"]]) for i in range(3)]
+    tb, tu = float(x[lay["tb"]]), float(x[lay["tu"]])
+    picked = [False, False, False]
+    for v in walk[1:]:
+        if v.startswith("flip"):
+            i = int(v[-1])
+            c[i] += (w[i] + h[i]) if v.startswith("flip right") else -(w[i] + h[i])
+            w[i], h[i] = h[i], w[i]
+        elif v.startswith("move") and not v.startswith("move arm"):
+            picked[int(v[-1])] = True
+    if 2.0 * sum(w) > tu - tb + tol:
+        return False
+    return all(picked[i] or (tb - tol <= c[i] - w[i] and c[i] + w[i] <= tu + tol)
+               for i in range(3))
+
+
 # ---------------------------------------------------------------- synthesis and search settings
 def terminal_matrix() -> np.ndarray:
     """Regime (C) terminal matrix ``T = 0`` over ``[1; x_t]`` (9 x 9, target dimension 8)."""
@@ -941,7 +976,7 @@ def search_options(**overrides: Any):
                           "prohibited_subsequences": PROHIBITED + INFEASIBLE,
                           "cycle_elimination": True,
                           "goal_test_on_generation": True, "max_expansions": 5000,
-                          "time_limit": 300.0}
+                          "time_limit": 300.0, "candidate_filter": target_fits}
     kw.update(overrides)
     return SearchOptions(**kw)
 
