@@ -951,7 +951,7 @@ def search_options(**overrides: Any):
     so the answer is unchanged): without them about 60% of the candidate programs were
     infeasible, most of them order changes after a flip or a pick-and-place.
 
-    Two settings are ours (problems.md does not fix them):
+    Three settings are ours (problems.md does not fix them):
 
     * ``goal_test_on_generation=True``.  The synthesized bound is nearly flat here: along a
       solved walk ``J`` falls only from about 8 to 5 while the walk costs 12-30, and next to the
@@ -968,6 +968,11 @@ def search_options(**overrides: Any):
       pruning: 14 solve with the budget raised (up to about 2700 expansions with the goal
       test), and one had no solution at all (see guard 6 of :func:`random_instances`).
       Raising the backtracking limit (the 2/4/6 sweep) did not help them.
+    * ``candidate_filter=target_fits``: a target candidate whose objects cannot fit the
+      interval (sizes after the flips, centres of the objects never picked) is skipped
+      without a solve.  It only rejects walks with no feasible point, so the search is the
+      same; on the 100 random instances the median number of solves fell from 375 to 321
+      (p90 4665 to 3758).
     """
     from ..search import SearchOptions
 
