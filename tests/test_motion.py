@@ -263,6 +263,12 @@ def test_retime_walk_shortens_and_verifies():
     assert verify_walk(mg.gcs, fast).ok  # honours the re-timed edge overrides
     _independent_region_checks(mg, fast)
     _independent_limit_checks(mg, fast)
+    # screening the schedules at candidate tolerances picks the schedule of the full solves,
+    # confirmed by one final re-solve
+    plain = retime_walk(mg, res, screen=False)
+    assert plain.edge_overrides == fast.edge_overrides
+    assert fast.cost == pytest.approx(plain.cost, abs=1e-7)
+    assert fast.num_solves == plain.num_solves + 1
     # the authors' exhaustive enumeration picks a schedule of the same duration
     full = retime_walk(mg, res, exhaustive=True)
     assert mg.duration(full) == pytest.approx(mg.duration(fast))

@@ -991,6 +991,8 @@ def retime_walk(
     max_blocks: int | None = None,
     x_target=None,
     settings=None,
+    screen_settings=None,
+    screen: bool = True,
     simulated_cores: int = 16,
     exhaustive: bool = False,
     accumulate: bool = True,
@@ -1018,7 +1020,14 @@ def retime_walk(
         Target configuration (default ``result.x_target``, or the last knot of a goal-conditioned
         walk).
     settings : SolverSettings, optional
-        Solver tolerances of the re-solves (default: the final-solve settings).
+        Solver tolerances of the chosen schedule's re-solve (default: the final-solve settings).
+    screen_settings : SolverSettings, optional
+        Tolerances of the screening solves (default: the search's candidate settings).
+    screen : bool
+        Solve a round's schedules with ``screen_settings`` and re-solve only the cheapest
+        feasible one (the next one if it fails) with ``settings`` (default).  ``False`` solves
+        every schedule with ``settings``; the choice can differ only between schedules whose
+        costs agree to the screening tolerance.
     simulated_cores : int
         Cores of the simulated-parallel metric (each subset size is one parallel round).
     exhaustive : bool
@@ -1037,7 +1046,7 @@ def retime_walk(
     WalkResult
         The best schedule; ``edge_overrides`` hold the re-timed steps.
     """
-    from ._conic import FINAL_SETTINGS
+    from ._conic import CANDIDATE_SETTINGS, FINAL_SETTINGS
     from .restriction import solve_restriction
     from .results import SearchStats, Timings
 
@@ -1062,9 +1071,18 @@ def retime_walk(
     sizes = range(min(p, len(blocks)), 0, -1)
     cache: dict = {}  # programs of this call only (each schedule is a new program)
 
-    def solve(edges):
-        return solve_restriction(gcs, walk, xs, xt, edges=edges,
-                                 settings=settings or FINAL_SETTINGS, cache=cache)
+    final = settings or FINAL_SETTINGS
+    first = (screen_settings or CANDIDATE_SETTINGS) if screen else final
+
+    def solve(edges, how=first):
+        return solve_restriction(gcs, walk, xs, xt, edges=edges, settings=how, cache=cache)
+
+    def count(r) -> None:
+        nonlocal solver_s, build_s, n_solves
+        n_solves += 1
+        solver_s += r.timings.solver_s
+        build_s += r.timings.build_s
+        times.append(r.timings.solver_s)
 
     pool = None
     if n_workers > 1:
@@ -1084,14 +1102,20 @@ def retime_walk(
                 schedules.append([mg.edge_with_dt(walk[i], walk[i + 1], dts[i])
                                   for i in range(len(dts))])
             results = list(pool.map(solve, schedules)) if pool else [solve(e) for e in schedules]
-            for r in results:  # in subset order, so the choice is deterministic
-                n_solves += 1
-                solver_s += r.timings.solver_s
-                build_s += r.timings.build_s
-                times.append(r.timings.solver_s)
-                if r.success and (round_best is None or r.cost < round_best.cost):
-                    round_best = r
+            for r in results:
+                count(r)
             round_times.append(max(times[-len(schedules):]))
+            # cheapest first, ties in subset order, so the choice is deterministic
+            ranked = sorted((r.cost, i) for i, r in enumerate(results) if r.success)
+            for _, i in ranked:
+                r = results[i]
+                if first is not final:  # confirm the screened choice at the final tolerances
+                    r = solve(schedules[i], final)
+                    count(r)
+                    round_times[-1] += r.timings.solver_s
+                if r.success:
+                    round_best = r
+                    break
             if round_best is not None:
                 d_best = mg.duration(round_best)
                 if d_best < best_key[0] - 1e-9 or (
