@@ -163,8 +163,8 @@ class Edge:
             parts.append(self.dynamics_rows())
         if not parts:
             return np.zeros((0, self.z_dim)), np.zeros(0)
-        if len(parts) == 1:
-            return parts[0][0].copy(), np.array(parts[0][1], dtype=float)
+        if len(parts) == 1:  # the edge's own (read-only) arrays or fresh dynamics rows
+            return parts[0]
         return np.vstack([H for H, _ in parts]), np.concatenate([k for _, k in parts])
 
     def dynamics_rows(self) -> tuple[np.ndarray, np.ndarray]:

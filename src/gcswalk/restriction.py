@@ -428,8 +428,6 @@ class WalkProgram:
         oy = [0, *itertools.accumulate([ny[0]] + [st.free.size for st in steps])]
         ou = list(itertools.accumulate([st.d for st in steps], initial=oy[-1]))
         n = ou[-1]
-        # the program column of every coordinate of the stacked points y_0..y_K: follow the
-        # copies back to a free coordinate (pointer doubling) and number the free ones in order
         sy = [0, *itertools.accumulate(ny)]  # offsets of the points in the stacked vector
         NY = sy[-1]
         if all(st.free.size == st.nh for st in steps):
