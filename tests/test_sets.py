@@ -139,6 +139,24 @@ def test_hit_and_run_is_seeded_uniform_and_inside():
     assert s[:, 0].min() >= 6 - 1e-9 and s[:, 0].max() <= 8 + 1e-9
 
 
+
+def test_hit_and_run_moments_of_a_box_with_implied_rows_and_a_corner_start():
+    # a 7-D box written with 200 extra implied rows, sampled from a corner (slack 0 on 7 rows)
+    from gcswalk._moments import hit_and_run
+
+    rng = np.random.default_rng(0)
+    lo, hi = -np.arange(1.0, 8.0), np.arange(1.0, 8.0) * 0.5
+    N = rng.normal(size=(200, 7))
+    extra = np.abs(N) @ np.maximum(np.abs(lo), hi) + 0.1
+    A = np.vstack([np.eye(7), -np.eye(7), N])
+    b = np.concatenate([hi, -lo, extra])
+    Y = hit_and_run(A, b, [], lo.copy(), 20000, seed=1)
+    assert Y.shape == (20000, 7)
+    assert np.all(A @ Y.T <= b[:, None] + 1e-9)
+    np.testing.assert_allclose(Y.mean(axis=0), 0.5 * (lo + hi), atol=0.03 * (hi - lo).max())
+    np.testing.assert_allclose(Y.var(axis=0), (hi - lo) ** 2 / 12, rtol=0.08)
+    np.testing.assert_array_equal(Y, hit_and_run(A, b, [], lo.copy(), 20000, seed=1))
+
 @pytest.mark.parametrize(
     "make, match",
     [

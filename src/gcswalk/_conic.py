@@ -98,6 +98,11 @@ class SolverSettings:
         Clarabel's iterative refinement of each KKT solve.  Off for the search's candidate
         programs: on the iiwa lookahead programs it took 40% of the solve time and changed no
         status, walk or cost; final solves keep it.
+    max_threads : int
+        Threads of Clarabel's ``faer`` factorization (``0``: Clarabel's choice, every core).
+        Default 1: on the 2-core reference machine ten iterations of the iiwa SDP took 6.8-8.6 s
+        with one thread and 18.6-21.6 s with two (most of the difference is system time).
+        ``qdldl`` is single-threaded whatever this is.
     """
 
     tol_gap_abs: float = 1e-8
@@ -109,6 +114,7 @@ class SolverSettings:
     time_limit: float = float("inf")
     verbose: bool = False
     iterative_refinement: bool = True
+    max_threads: int = 1
 
     def __post_init__(self) -> None:
         for name in ("tol_gap_abs", "tol_gap_rel", "tol_feas", "tol_infeas_abs", "tol_infeas_rel"):
@@ -119,6 +125,8 @@ class SolverSettings:
             raise GCSModelError(f"SolverSettings.max_iter must be >= 1, got {self.max_iter}")
         if not self.time_limit > 0:
             raise GCSModelError(f"SolverSettings.time_limit must be > 0, got {self.time_limit}")
+        if self.max_threads < 0:
+            raise GCSModelError(f"SolverSettings.max_threads must be >= 0, got {self.max_threads}")
 
     def to_clarabel(self) -> clarabel.DefaultSettings:
         """A fresh ``clarabel.DefaultSettings`` with these values."""
@@ -131,6 +139,7 @@ class SolverSettings:
         s.tol_infeas_rel = self.tol_infeas_rel
         s.max_iter = self.max_iter
         s.iterative_refinement_enable = self.iterative_refinement
+        s.max_threads = self.max_threads
         if np.isfinite(self.time_limit):
             s.time_limit = self.time_limit
         return s

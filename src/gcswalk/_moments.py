@@ -133,6 +133,10 @@ def affine_hull(C: np.ndarray, d: np.ndarray, n: int) -> tuple[np.ndarray, np.nd
     return x0, vt[rank:].T.copy()
 
 
+#: Floor of the slacks in :func:`hit_and_run` (a point on a face stays put along d).
+_TINY = 1e-300
+
+
 def hit_and_run(
     A: np.ndarray,
     b: np.ndarray,
@@ -180,17 +184,24 @@ def hit_and_run(
     kept = 0
     At = np.ascontiguousarray(A.T)
     slack = np.tile(np.maximum(b - A @ start, 0.0), (chains, 1)) if A.shape[0] else None
+    rate = np.empty_like(slack) if slack is not None else None
+    inv = np.empty_like(slack) if slack is not None else None
     for step in range(1, total + 1):
         d = rng.normal(size=(chains, k))
         d /= np.linalg.norm(d, axis=1, keepdims=True)
         t_lo = np.full(chains, -np.inf)
         t_hi = np.full(chains, np.inf)
         if slack is not None:
-            rate = d @ At  # (chains, rows)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                ratio = slack / rate
-            t_hi = np.where(rate > 1e-14, ratio, np.inf).min(axis=1)
-            t_lo = np.where(rate < -1e-14, ratio, -np.inf).max(axis=1)
+            # the step bounds along d are min / max of slack / rate over rows with rate > 0 /
+            # rate < 0; as 1 / max and 1 / min of rate / slack they take two passes, not six
+            np.matmul(d, At, out=rate)
+            np.maximum(slack, _TINY, out=inv)
+            np.divide(rate, inv, out=inv)
+            hi = inv.max(axis=1)
+            lo = inv.min(axis=1)
+            with np.errstate(divide="ignore"):
+                t_hi = np.where(hi > 0.0, 1.0 / hi, np.inf)
+                t_lo = np.where(lo < 0.0, 1.0 / lo, -np.inf)
         for E, f in ellipsoids:
             p = X @ E.T + f
             q = d @ E.T
@@ -208,7 +219,8 @@ def hit_and_run(
         t = np.where(move, t_lo + (t_hi - t_lo) * rng.random(chains), 0.0)
         X = X + t[:, None] * d
         if slack is not None:
-            slack -= t[:, None] * rate
+            rate *= t[:, None]
+            slack -= rate
             np.maximum(slack, 0.0, out=slack)
             if step % 50 == 0:  # refresh against rounding drift
                 slack = np.maximum(b[None, :] - X @ At, 0.0)
