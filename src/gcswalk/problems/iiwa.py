@@ -508,12 +508,17 @@ def search_options(motion: MotionGraph | None = None, *, retime: bool = True, **
     pull the arm closer, so the greedy search circles at rest about 0.5 rad away (4 of 4 probe
     queries exhausted their budget).  With k = 3 the same queries were solved without a
     single backtrack.
+
+    Candidates are solved on a thread pool (``parallel="threads"``, one worker per core):
+    these programs are large enough (about 100 variables, up to 3300 rows) for Clarabel's
+    GIL-free solve to dominate.  On 13 of the queries, alternating with the serial loop in one
+    process on the 2-core machine: median 1.96 s against 2.61 s, the same walks.
     """
     from ..search import SearchOptions
 
     mg = iiwa_graph() if motion is None else motion
     kw: dict[str, Any] = {"driver": "greedy", "lookahead": LOOKAHEAD,
-                          "precompute_k_step_table": True}
+                          "precompute_k_step_table": True, "parallel": "threads"}
     if retime:
         kw["postprocess_hook"] = make_retime_hook(mg)
     kw.update(overrides)
