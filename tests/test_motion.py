@@ -311,3 +311,44 @@ def test_goal_in_state_graph():
     # the same cost as without the copy (the copy only carries the goal)
     plain = solve_restriction(maze_graph().gcs, MAZE_WALK, maze_graph().source_state(Q_SOURCE))
     assert res.cost == pytest.approx(plain.cost, rel=1e-6)
+
+
+@pytest.mark.parametrize("goal_in_state", [False, True])
+def test_reach_filter_rejects_only_infeasible_programs(goal_in_state):
+    from gcswalk.motion import reach_filter
+    from gcswalk.problems.arm_planar import maze_spec
+
+    if goal_in_state:
+        mg = build_motion_graph(maze_regions(), maze_spec(surrogate_delta=0.01),
+                                target_region="F", goal_in_state=True)
+    else:
+        mg = maze_graph()
+    keep = reach_filter(mg)
+    g, rng = mg.gcs, np.random.default_rng(4)
+    v_max = np.asarray(mg.spec.velocity_limits)
+    rejected = kept = 0
+    for v in ("A", "B", "S", "F"):
+        for q in mg.regions[v].sample(3, seed=int(rng.integers(1000))):
+            x = np.concatenate([q, rng.uniform(-v_max, v_max)])
+            if goal_in_state:
+                x = np.concatenate([x, Q_TARGET])
+            walks = [(v, a, b, c) for a in g.successors(v) for b in g.successors(a)
+                     if b != mg.target for c in g.successors(b)]
+            walks += [(v, a, mg.target) for a in g.successors(v) if mg.target in
+                      g.successors(a)]
+            for w in walks:
+                if keep(w, x):
+                    kept += 1
+                    continue
+                rejected += 1
+                res = solve_restriction(g, w, x)
+                assert not res.success, (w, x)
+    assert rejected > 20 and kept > 20
+
+
+def test_reach_filter_is_none_for_the_jerk_variant():
+    from gcswalk.motion import reach_filter
+    from gcswalk.problems.arm_planar import maze_spec
+
+    assert reach_filter(build_motion_graph(maze_regions(), maze_spec(order="jerk"),
+                                           target_region="F", target_point=Q_TARGET)) is None

@@ -37,7 +37,7 @@ from .costs import QuadraticCost, quadratic_on
 from .errors import GCSModelError, InfeasibleQueryError
 from .graph import Dynamics, Edge, GraphOfConvexSets
 from .results import WalkResult
-from .sets import Box, CartesianProduct, HPolytope, Point
+from .sets import Box, CartesianProduct, HPolytope, Point, intersect
 
 __all__ = [
     "IIWA_REGIONS_RESOURCE",
@@ -54,6 +54,7 @@ __all__ = [
     "motion_edge_kwargs",
     "motion_graph_of",
     "overlap_pairs",
+    "reach_filter",
     "retime_blocks",
     "retime_walk",
     "sample_trajectory",
@@ -1153,6 +1154,107 @@ def retime_walk(
         lower_bound_certified=result.lower_bound_certified, gap=gap,
         x_target=result.x_target if result.x_target is not None else best.x_target, message=msg,
     )
+
+
+class _ReachFilter:
+    """The callable of :func:`reach_filter` (kept small: per-region rows and boxes)."""
+
+    def __init__(self, motion: MotionGraph, tol: float) -> None:
+        spec = motion.spec
+        self.gcs, self.target, self.n, self.tol = motion.gcs, motion.target, spec.n, tol
+        self.vmax = np.asarray(spec.velocity_limits, dtype=float)
+        self.amax = np.asarray(spec.control_limits, dtype=float)
+        self.goal_at = spec.state_dim if motion.goal_in_state else None
+        self.goal = None if motion.target_point is None else np.asarray(motion.target_point)
+        self.dt = {e.key: edge_dt(e, spec) for e in motion.gcs.edges}
+        # the end knot of a visit lies in its region, or in the overlap for a region change
+        self.rows = {}
+        for u, v in self.dt:
+            if v == self.target or (v, u) in self.rows:
+                continue
+            R = motion.regions[u] if u == v else intersect(motion.regions[u], motion.regions[v])
+            norm = np.linalg.norm(R.A, axis=1)
+            lo, hi = R.bounding_box()
+            self.rows[(u, v)] = (R.A, np.abs(R.A), R.b + tol * norm, lo - tol, hi + tol)
+
+    def _tighten(self, key: tuple[str, str], lo: np.ndarray, hi: np.ndarray):
+        """The box ``[lo, hi]`` shrunk to contain its part in the end-knot set of edge ``key``
+        (the region, or the overlap of two regions); None if that part is empty.
+
+        One pass of interval propagation over the faces: with the least value ``m_i`` of
+        face ``i`` on the box and its slack ``s_i = b_i - m_i``, every point of the box in the
+        region has ``q_j <= lo_j + s_i / a_ij`` where ``a_ij > 0`` (``>= hi_j + s_i / a_ij``
+        where ``a_ij < 0``); ``s_i < 0`` leaves the whole box outside face ``i``.
+        """
+        A, absA, b, blo, bhi = self.rows[key if key in self.rows else key[::-1]]
+        lo, hi = np.maximum(lo, blo), np.minimum(hi, bhi)
+        if np.any(lo > hi):
+            return None
+        c, r = 0.5 * (lo + hi), 0.5 * (hi - lo)
+        slack = b - (A @ c - absA @ r)
+        if np.any(slack < 0.0):
+            return None
+        with np.errstate(divide="ignore"):
+            step = slack[:, None] / A  # +-inf where a_ij = 0
+        up = np.where(A > 0.0, step, np.inf).min(axis=0)
+        down = np.where(A < 0.0, step, -np.inf).max(axis=0)
+        return np.maximum(lo, hi + down), np.minimum(hi, lo + up)
+
+    def __call__(self, walk: Sequence[str], x_start) -> bool:
+        n, tol = self.n, self.tol
+        x = np.asarray(x_start, dtype=float)
+        ql = qh = x[:n]
+        vl = vh = x[n:2 * n]
+        for u, v in itertools.pairwise(walk):
+            dt = self.dt[(u, v)]
+            dv = self.amax * dt
+            if v == self.target:
+                # the last piece stops at q_t: q̇ = -a Δt, so |q̇| <= a_max Δt, q_t = q + q̇ Δt / 2
+                g = self.goal if self.goal_at is None else x[self.goal_at:self.goal_at + n]
+                lo, hi = np.maximum(vl, -dv), np.minimum(vh, dv)
+                if np.any(lo > hi + tol):
+                    return False
+                return g is None or bool(np.all(ql + 0.5 * dt * lo <= g + tol)
+                                         and np.all(g <= qh + 0.5 * dt * hi + tol))
+            # knot velocities within limits; the displacement is Δt times the mean velocity
+            nvl, nvh = np.maximum(vl - dv, -self.vmax), np.minimum(vh + dv, self.vmax)
+            ql, qh = ql + 0.5 * dt * (vl + nvl), qh + 0.5 * dt * (vh + nvh)
+            vl, vh = nvl, nvh
+            box = self._tighten((u, v), ql, qh)
+            if box is None:
+                return False
+            ql, qh = box
+        return True
+
+
+def reach_filter(motion: MotionGraph, tol: float = 1e-6):
+    """A sound ``SearchOptions.candidate_filter`` from the limits: reachable boxes per knot.
+
+    From the program's fixed first knot, every joint's position and velocity at the next knots
+    lie in intervals: the velocity changes by at most ``a_max Δt`` per visit and stays within
+    ``v_max``, the position moves by ``Δt`` times the mean of two consecutive knot velocities,
+    and each knot's box is shrunk to its region, or to the overlap of the two regions where a
+    visit changes region (its bounding box, then one pass of interval propagation over its
+    faces).  A candidate is rejected when a knot's box leaves
+    a region it must end a visit in (with slack ``tol``), or when the goal lies outside the box
+    that a stop at rest can reach.  Every rejected program
+    is infeasible; boxes ignore the coupling between joints, so feasibility is not implied.
+
+    Parameters
+    ----------
+    motion : MotionGraph
+    tol : float
+        Slack of every test (distances, so a candidate feasible within the solver's
+        tolerance is kept).
+
+    Returns
+    -------
+    callable or None
+        ``filter(walk, x_start) -> bool``; ``None`` for the jerk variant (not covered).
+    """
+    if motion.spec.order != "acceleration":
+        return None
+    return _ReachFilter(motion, float(tol))
 
 
 def make_retime_hook(motion: MotionGraph, **kwargs):

@@ -93,10 +93,13 @@ class SearchOptions:
         ``hook(gcs, result) -> WalkResult | None`` run last; a successful returned result
         replaces the walk (e.g. re-timing).
     candidate_filter : callable, optional
-        ``filter(walk, x_source) -> bool``: ``False`` declares the candidate walk (from the
-        source, started at ``x_source``) infeasible, so the search skips it without a solve.
-        It must only reject walks that have no feasible point: a problem's exact discrete
-        bookkeeping, e.g. the object sizes that a sequence of flips leaves (skill chaining).
+        ``filter(walk, x_start) -> bool``: ``False`` declares the candidate program infeasible,
+        so the search skips it without a solve.  ``walk`` is the program's vertex sequence and
+        ``x_start`` its fixed first point: the whole walk from ``x_source`` with prefix
+        re-optimization, else the node's vertex and point followed by the candidate.  It must
+        only reject programs that have no feasible point: a problem's exact discrete
+        bookkeeping (the object sizes that a sequence of flips leaves, skill chaining) or a
+        sound reachability test (:func:`gcswalk.motion.reach_filter`).
     time_limit : float
         Wall-clock limit in seconds; exceeding it returns status ``timeout``.
     parallel : {"serial", "threads", "processes"}
@@ -424,9 +427,6 @@ class WalkPlanner:
         prefix = node.walk[:-1]
         start = len(node.walk)
         out = self._k_walks(node.vertex, lambda seq: self.allowed(prefix + seq, start))
-        keep = self.options.candidate_filter
-        if keep is not None:
-            out = [w for w in out if keep(prefix + w, x_source)]
         if node.goal_tested:
             out = [w for w in out if w != (node.vertex, self.target)]
         if self._table is not None:
@@ -437,6 +437,12 @@ class WalkPlanner:
                 p_ok = self._table.get(node.walk[-2], frozenset())
                 out = [w for w in out
                        if (node.walk[-2], *w[:-1]) in p_ok or w[-1] == self.target]
+        keep = self.options.candidate_filter
+        if keep is not None:
+            if self._prefix_mode(node):
+                out = [w for w in out if keep(prefix + w, x_source)]
+            else:
+                out = [w for w in out if keep(w, node.points[-1])]
         return out
 
     def build_k_step_table(self) -> dict[str, frozenset]:
@@ -520,14 +526,15 @@ class WalkPlanner:
             walk = (*child.walk, self.target)
             if not self.allowed(walk, len(child.walk)):
                 continue
-            if opts.candidate_filter is not None and not opts.candidate_filter(walk, x_source):
+            if prefix_mode:
+                task = (walk, x_source, F, opts.candidate_settings)
+            else:
+                task = ((v, self.target), child.points[-1], F, opts.candidate_settings)
+            if opts.candidate_filter is not None and not opts.candidate_filter(*task[:2]):
                 continue
             child.goal_tested = True
             tested.append(child)
-            if prefix_mode:
-                tasks.append((walk, x_source, F, opts.candidate_settings))
-            else:
-                tasks.append(((v, self.target), child.points[-1], F, opts.candidate_settings))
+            tasks.append(task)
         out = []
         for child, task, r in zip(tested, tasks, run.batch(tasks)):
             if r.status not in Status.OK:
