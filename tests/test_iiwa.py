@@ -163,7 +163,13 @@ def test_control_point_containment_fixed_walk():
 def test_query_end_to_end_on_a_sub_problem(tmp_path):
     """Synthesis + search + re-timing + checks on the ARB/RB sub-graph (the full SDP takes
     minutes; benchmarks/bench_iiwa.py runs it)."""
-    from gcswalk.problems.iiwa import IiwaQuery, build_iiwa_graph, run_trial, synthesize
+    from gcswalk.problems.iiwa import (
+        IiwaQuery,
+        build_iiwa_graph,
+        run_trial,
+        search_options,
+        synthesize,
+    )
 
     mg = build_iiwa_graph(region_names=("ARB", "RB"))
     assert (len(mg.gcs.vertices), len(mg.gcs.edges)) == (3, 4)
@@ -183,7 +189,33 @@ def test_query_end_to_end_on_a_sub_problem(tmp_path):
     assert np.allclose(res.trajectory[-1][:7], q_t, atol=1e-6)
     assert rec["duration"] == pytest.approx(mg.duration(res))
     assert 0.5 <= rec["duration"] <= 2.5 and rec["num_solves"] > 0
+    # the reach filter only skips infeasible candidates: the same walk without it
+    off = run_trial(IiwaQuery(0, "ARB", q_s, q_t), ctg, motion=mg,
+                    options=search_options(mg, candidate_filter=None))
+    assert off["walk"] == rec["walk"] and off["cost"] == pytest.approx(rec["cost"], abs=1e-7)
+    assert off["num_solves"] >= rec["num_solves"]
 
+
+
+def test_reach_filter_on_the_iiwa_regions_rejects_only_infeasible_programs():
+    from gcswalk.motion import reach_filter
+
+    mg = iiwa_graph()
+    keep, g, rng = reach_filter(mg), mg.gcs, np.random.default_rng(2)
+    goal = iiwa_regions()["RB"].sample(1, seed=5)[0]
+    rejected = kept = 0
+    for v in ("ALBT", "FRS5", "ARB", "RB"):
+        q = mg.regions[v].sample(1, seed=int(rng.integers(1000)))[0]
+        x = np.concatenate([q, rng.uniform(-0.8, 0.8) * VELOCITY_LIMITS, goal])
+        walks = [(v, a, b, c) for a in g.successors(v) for b in g.successors(a)
+                 if b != TARGET for c in g.successors(b)]
+        for w in walks:
+            if keep(w, x):
+                kept += 1
+            else:
+                rejected += 1
+                assert not solve_restriction(g, w, x).success, (w, x)
+    assert rejected > 10 and kept > 10
 
 @pytest.mark.slow
 def test_relative_potentials_on_a_sub_problem():
