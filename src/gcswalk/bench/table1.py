@@ -268,7 +268,10 @@ class _Problem:
             if self.name == "iiwa":
                 from ..problems import iiwa
 
-                return iiwa.run_trial(q, ctx["ctg"], ctx["options"], motion=ctx["motion"])
+                rec = iiwa.run_trial(q, ctx["ctg"], ctx["options"], motion=ctx["motion"])
+                # V-A's solution cost is the trajectory duration (problems.md §3.6), as for
+                # SPP+TOPP; the optimized objective (duration + control term) is kept beside
+                return {**rec, "cost": rec["duration"], "objective": rec["cost"]}
             if self.name == "skill_chaining":
                 from ..problems import skill_chaining as sc
 
@@ -447,7 +450,8 @@ def run_table1(
                 "load_avg_1min": _load_average(),
                 "commit": commit,
                 "extra": {k: v for k, v in rec.items()
-                          if k in ("duration", "expansions", "contact_ok", "limits_ok",
+                          if k in ("duration", "objective", "expansions", "contact_ok",
+                                   "limits_ok",
                                    "velocity_limited_duration", "acceleration_violation_ratio",
                                    "message", "lower_bound", "walk")},
             }
@@ -615,6 +619,9 @@ def write_reports(out: Path) -> list[Path]:
         "candidate solves, ceil(N/16) times the slowest solver time, summed. It is a "
         "simulation that leaves out program building; it is comparable with the paper's "
         "numbers only and is never a wall-clock time.",
+        "* **cost** — the walk's cost; for V-A the trajectory duration (problems.md §3.6; "
+        "the SWP objective adds a small control term, kept as `objective` in the trial "
+        "records).",
         "* **synthesis** — build plus solve time of the cost-to-go SDP, done once per graph.",
         "* **success** — solved within the time limit and accepted by the independent verifier "
         "(every set, edge constraint and the recomputed cost), plus the limits check for V-A, "
