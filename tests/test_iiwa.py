@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -138,6 +140,19 @@ def test_fixed_walk_knots_limits_and_retiming():
     assert "p=2" in fast.message
     assert check_motion_limits(mg, fast).ok
     assert verify_walk(mg.gcs, fast, x_source=xs).ok
+    # every schedule the reachable boxes reject is infeasible (all subsets of the 5 blocks)
+    from gcswalk.motion import reach_filter, retime_blocks
+
+    keep, blocks, rejected = reach_filter(mg), retime_blocks(WALK), 0
+    for k in range(1, len(blocks) + 1):
+        for S in itertools.combinations(range(len(blocks)), k):
+            dts = np.full(len(WALK) - 1, 0.25)
+            dts[[blocks[b][0] for b in S]] = 0.125
+            if not keep.schedule_feasible(WALK, dts, xs):
+                rejected += 1
+                edges = [mg.edge_with_dt(u, v, t) for u, v, t in zip(WALK[:-1], WALK[1:], dts)]
+                assert not solve_restriction(mg.gcs, WALK, xs, edges=edges).success, S
+    assert rejected >= 5
 
 
 def test_control_point_containment_fixed_walk():

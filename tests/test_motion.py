@@ -269,6 +269,11 @@ def test_retime_walk_shortens_and_verifies():
     assert plain.edge_overrides == fast.edge_overrides
     assert fast.cost == pytest.approx(plain.cost, abs=1e-7)
     assert fast.num_solves == plain.num_solves + 1
+    # the reachable-box screen skips only infeasible schedules
+    unscreened = retime_walk(mg, res, screen_reach=False)
+    assert unscreened.edge_overrides == fast.edge_overrides
+    assert unscreened.cost == pytest.approx(fast.cost, abs=1e-9)
+    assert unscreened.num_solves > fast.num_solves
     # the authors' exhaustive enumeration picks a schedule of the same duration
     full = retime_walk(mg, res, exhaustive=True)
     assert mg.duration(full) == pytest.approx(mg.duration(fast))
@@ -352,3 +357,29 @@ def test_reach_filter_is_none_for_the_jerk_variant():
 
     assert reach_filter(build_motion_graph(maze_regions(), maze_spec(order="jerk"),
                                            target_region="F", target_point=Q_TARGET)) is None
+
+
+
+def test_schedule_screen_rejects_only_infeasible_schedules():
+    import itertools
+
+    from gcswalk.motion import reach_filter
+
+    mg = maze_graph()
+    keep = reach_filter(mg)
+    xs = mg.source_state(Q_SOURCE)
+    blocks = retime_blocks(MAZE_WALK)
+    rejected = kept = 0
+    for k in (1, 2, 3, 4):
+        for S in itertools.combinations(range(len(blocks)), k):
+            dts = np.full(len(MAZE_WALK) - 1, mg.spec.dt)
+            for b in S:
+                dts[blocks[b][0]] = 0.5 * mg.spec.dt
+            if keep.schedule_feasible(MAZE_WALK, dts, xs):
+                kept += 1
+                continue
+            rejected += 1
+            edges = [mg.edge_with_dt(u, v, t)
+                     for u, v, t in zip(MAZE_WALK[:-1], MAZE_WALK[1:], dts)]
+            assert not solve_restriction(mg.gcs, MAZE_WALK, xs, edges=edges).success, S
+    assert rejected > 0 and kept > 0

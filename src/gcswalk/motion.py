@@ -998,6 +998,7 @@ def retime_walk(
     exhaustive: bool = False,
     accumulate: bool = True,
     n_workers: int = 1,
+    screen_reach: bool = True,
 ) -> WalkResult:
     """Re-time a solved walk by shortening the first step of some blocks (problems.md §3.5).
 
@@ -1041,6 +1042,10 @@ def retime_walk(
         search adds them to its own counters).
     n_workers : int
         Threads solving one round's schedules in parallel (Clarabel releases the GIL).
+    screen_reach : bool
+        Skip, without a solve, the schedules that the reachable boxes of :func:`reach_filter`
+        prove infeasible (forward from the start, backward from the goal at rest); the
+        choice is unchanged (acceleration variant only).
 
     Returns
     -------
@@ -1071,6 +1076,8 @@ def retime_walk(
     round_times: list[float] = []
     sizes = range(min(p, len(blocks)), 0, -1)
     cache: dict = {}  # programs of this call only (each schedule is a new program)
+    reach = _reach_filter_of(mg) if screen_reach else None
+    screened = 0
 
     final = settings or FINAL_SETTINGS
     first = (screen_settings or CANDIDATE_SETTINGS) if screen else final
@@ -1100,12 +1107,15 @@ def retime_walk(
                 dts = base.copy()
                 for b in S:
                     dts[blocks[b][0]] = fine
+                if reach is not None and not reach.schedule_feasible(walk, dts, xs, xt):
+                    screened += 1  # proved infeasible by the reachable boxes: no solve
+                    continue
                 schedules.append([mg.edge_with_dt(walk[i], walk[i + 1], dts[i])
                                   for i in range(len(dts))])
             results = list(pool.map(solve, schedules)) if pool else [solve(e) for e in schedules]
             for r in results:
                 count(r)
-            round_times.append(max(times[-len(schedules):]))
+            round_times.append(max(times[-len(schedules):]) if schedules else 0.0)
             # cheapest first, ties in subset order, so the choice is deterministic
             ranked = sorted((r.cost, i) for i, r in enumerate(results) if r.success)
             for _, i in ranked:
@@ -1143,7 +1153,8 @@ def retime_walk(
         failed_solves=s.failed_solves, postprocess_solves=s.postprocess_solves + n_solves,
     )
     msg = (result.message + "; " if result.message else "") + (
-        f"re-timed: {len(blocks)} blocks, p={p}, {n_solves} re-solves, duration "
+        f"re-timed: {len(blocks)} blocks, p={p}, {n_solves} re-solves, {screened} schedules "
+        f"proved infeasible without a solve, duration "
         f"{mg.duration(result):.3f} -> {best_key[0]:.3f} s"
     )
     gap = None
@@ -1200,6 +1211,66 @@ class _ReachFilter:
         down = np.where(A < 0.0, step, -np.inf).max(axis=0)
         return np.maximum(lo, hi + down), np.minimum(hi, lo + up)
 
+    def _goal(self, x: np.ndarray, goal):
+        if goal is not None:
+            return np.asarray(goal, dtype=float)[: self.n]
+        return self.goal if self.goal_at is None else x[self.goal_at:self.goal_at + self.n]
+
+    def schedule_feasible(self, walk: Sequence[str], dts: Sequence[float], x_start,
+                          goal=None) -> bool:
+        """Whether a whole walk to the target, with visit durations ``dts``, may be feasible.
+
+        Boxes forward from ``x_start`` (as in :meth:`__call__`), then backward from the goal
+        at rest: a knot's velocity is within ``a_max Δt`` of the next one's, and its position
+        is the next one's minus ``Δt`` times their mean velocity.  Each knot keeps the
+        intersection of both boxes, shrunk to its region or overlap; an empty one, or a start
+        outside the backward box, proves the schedule infeasible.
+        """
+        n, tol = self.n, self.tol
+        x = np.asarray(x_start, dtype=float)
+        g = self._goal(x, goal)
+        if walk[-1] != self.target or g is None or len(walk) < 2:
+            return True
+        ql = qh = x[:n]
+        vl = vh = x[n:2 * n]
+        fwd = [(ql, qh, vl, vh)]
+        for j in range(len(walk) - 2):  # forward to the last knot before the target
+            u, v, dt = walk[j], walk[j + 1], float(dts[j])
+            dv = self.amax * dt
+            nvl, nvh = np.maximum(vl - dv, -self.vmax), np.minimum(vh + dv, self.vmax)
+            ql, qh = ql + 0.5 * dt * (vl + nvl), qh + 0.5 * dt * (vh + nvh)
+            vl, vh = nvl, nvh
+            box = self._tighten((u, v), ql, qh)
+            if box is None:
+                return False
+            ql, qh = box
+            fwd.append((ql, qh, vl, vh))
+        # the last piece stops at the goal: |q̇| <= a_max Δt and q = g - q̇ Δt / 2
+        dt = float(dts[len(walk) - 2])
+        dv = self.amax * dt
+        ql, qh, vl, vh = fwd[-1]
+        vl, vh = np.maximum(vl, -dv), np.minimum(vh, dv)
+        ql, qh = np.maximum(ql, g - 0.5 * dt * vh), np.minimum(qh, g - 0.5 * dt * vl)
+        if np.any(vl > vh + tol) or np.any(ql > qh + tol):
+            return False
+        for j in range(len(walk) - 3, -1, -1):  # knot j from knot j + 1
+            dt = float(dts[j])
+            dv = self.amax * dt
+            fl, fh, fvl, fvh = fwd[j]
+            pvl = np.maximum(np.maximum(vl - dv, -self.vmax), fvl)
+            pvh = np.minimum(np.minimum(vh + dv, self.vmax), fvh)
+            pql = np.maximum(ql - 0.5 * dt * (pvh + vh), fl)
+            pqh = np.minimum(qh - 0.5 * dt * (pvl + vl), fh)
+            if np.any(pvl > pvh + tol) or np.any(pql > pqh + tol):
+                return False
+            if j > 0:
+                box = self._tighten((walk[j - 1], walk[j]), pql, pqh)
+                if box is None:
+                    return False
+                pql, pqh = box
+            ql, qh, vl, vh = pql, pqh, pvl, pvh
+        return True
+
     def __call__(self, walk: Sequence[str], x_start) -> bool:
         n, tol = self.n, self.tol
         x = np.asarray(x_start, dtype=float)
@@ -1210,7 +1281,7 @@ class _ReachFilter:
             dv = self.amax * dt
             if v == self.target:
                 # the last piece stops at q_t: q̇ = -a Δt, so |q̇| <= a_max Δt, q_t = q + q̇ Δt / 2
-                g = self.goal if self.goal_at is None else x[self.goal_at:self.goal_at + n]
+                g = self._goal(x, None)
                 lo, hi = np.maximum(vl, -dv), np.minimum(vh, dv)
                 if np.any(lo > hi + tol):
                     return False
@@ -1225,6 +1296,16 @@ class _ReachFilter:
                 return False
             ql, qh = box
         return True
+
+
+_REACH: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _reach_filter_of(motion: MotionGraph):
+    """:func:`reach_filter` with the default tolerance, built once per motion graph."""
+    if motion not in _REACH:
+        _REACH[motion] = reach_filter(motion)
+    return _REACH[motion]
 
 
 def reach_filter(motion: MotionGraph, tol: float = 1e-6):
