@@ -198,3 +198,30 @@ def test_program_cache_is_bounded_lru():
     assert c.get("a") == 1  # a is now the most recent
     c["c"] = 3
     assert list(c) == ["a", "c"]
+
+
+def test_solver_pool_shares_one_solver_across_coefficient_changes():
+    from gcswalk._conic import FINAL_SETTINGS, SolverPool
+    from gcswalk.problems.arm_planar import Q_SOURCE, maze_graph
+
+    mg = maze_graph()
+    walk = ("A",) * 7 + ("B",) * 2 + ("S",) * 3 + ("F",) * 2 + ("target",)
+    xs = mg.source_state(Q_SOURCE)
+    pool = SolverPool()
+    outcomes = []
+    for i in range(1, 8):  # shorten step i: same sparsity pattern, other coefficients
+        dts = [0.25] * (len(walk) - 1)
+        dts[i] = 0.125 + 0.01 * i
+        edges = [mg.edge_with_dt(u, v, t) for u, v, t in zip(walk[:-1], walk[1:], dts)]
+        alone = solve_restriction(mg.gcs, walk, xs, edges=edges, cache={})
+        shared = solve_restriction(mg.gcs, walk, xs, edges=edges, cache={}, pool=pool)
+        assert shared.status == alone.status
+        if alone.success:
+            assert shared.cost == pytest.approx(alone.cost, abs=1e-7)
+            assert all(np.allclose(a, b, atol=1e-5)
+                       for a, b in zip(shared.trajectory, alone.trajectory))
+        outcomes.append(alone.success)
+    assert any(outcomes) and not all(outcomes)
+    # one pattern and one setting: a single solver went round
+    assert [len(v) for v in pool._free.values()] == [1]
+    assert next(iter(pool._free))[1] is FINAL_SETTINGS

@@ -8,6 +8,7 @@ numbers between solves.
 
 from __future__ import annotations
 
+import hashlib
 import threading
 import time
 from dataclasses import dataclass
@@ -27,6 +28,7 @@ __all__ = [
     "ConicPiece",
     "ConicProgram",
     "ConicSolution",
+    "SolverPool",
     "SolverSettings",
     "Status",
     "assemble",
@@ -470,6 +472,31 @@ def _csc(rows: np.ndarray, cols: np.ndarray, vals: np.ndarray, shape) -> sp.csc_
     return sp.csc_matrix((data, r.astype(itype), indptr), shape=shape)
 
 
+class SolverPool:
+    """Clarabel solvers kept by sparsity pattern and settings, lent to programs that share them.
+
+    Programs that differ only in their coefficients (the same walk with re-timed dynamics, say)
+    have the same pattern; solving them through one pool builds one Clarabel solver per pattern
+    and settings and updates its data in place for every other program, instead of building a
+    solver per program.  Thread-safe: a lent solver is out of the pool until it is returned.
+    """
+
+    def __init__(self) -> None:
+        self._free: dict = {}
+        self._lock = threading.Lock()
+
+    def take(self, key):
+        """A free solver for ``key`` (removed from the pool), or ``None``."""
+        with self._lock:
+            free = self._free.get(key)
+            return free.pop() if free else None
+
+    def give(self, key, solver) -> None:
+        """Return ``solver`` to the pool under ``key``."""
+        with self._lock:
+            self._free.setdefault(key, []).append(solver)
+
+
 class ConicProgram:
     """Assembled conic data; :meth:`solve` runs Clarabel and reports status and timings.
 
@@ -493,7 +520,45 @@ class ConicProgram:
         self.num_variables = P.shape[0]
         self.num_rows = A.shape[0]
 
-    def solve(self, settings: SolverSettings, *, b=None, q=None, P_values=None) -> ConicSolution:
+    def pattern_key(self) -> bytes:
+        """Digest of the sparsity patterns of ``P`` and ``A`` and of the cones (cached)."""
+        key = self.__dict__.get("_pattern")
+        if key is None:
+            h = hashlib.blake2b(digest_size=16)
+            for M in (self.P, self.A):
+                h.update(np.asarray(M.shape, dtype=np.int64).tobytes())
+                h.update(np.ascontiguousarray(M.indptr, dtype=np.int64).tobytes())
+                h.update(np.ascontiguousarray(M.indices, dtype=np.int64).tobytes())
+            h.update(repr(self.cones).encode())
+            key = self.__dict__["_pattern"] = h.digest()
+        return key
+
+    def _solve_pooled(self, settings: SolverSettings, pool: SolverPool, b, q,
+                      P_values) -> ConicSolution:
+        """Solve with a pooled Clarabel solver of the same pattern, its data updated in place."""
+        t0 = time.perf_counter()
+        key = (self.pattern_key(), settings)
+        q = self.q if q is None else q
+        P_data = self.P.data
+        if P_values is not None:
+            P_data = P_data.copy()
+            P_data[P_values[0]] = P_values[1]
+        solver = pool.take(key)
+        if solver is not None:
+            solver.update(P=P_data, q=q, A=self.A.data, b=b)
+        else:
+            P = self.P if P_values is None else sp.csc_matrix(
+                (P_data, self.P.indices, self.P.indptr), shape=self.P.shape)
+            solver = clarabel.DefaultSolver(P, q, self.A, b, self.cones, settings.to_clarabel())
+        t1 = time.perf_counter()
+        sol = solver.solve()
+        t2 = time.perf_counter()
+        if solver.is_data_update_allowed():
+            pool.give(key, solver)
+        return self._solution(sol, t0, t1, t2)
+
+    def solve(self, settings: SolverSettings, *, b=None, q=None, P_values=None,
+              pool: SolverPool | None = None) -> ConicSolution:
         """Solve with Clarabel; never raises on solver failure, read ``status`` instead.
 
         Parameters
@@ -503,14 +568,21 @@ class ConicProgram:
             Right-hand side and linear cost for this solve (default: the stored ones).
         P_values : (positions, values), optional
             Values of some entries of ``P.data`` for this solve (same sparsity).
+        pool : SolverPool, optional
+            Solve with a Clarabel solver of ``pool`` built for a program of the same sparsity
+            pattern and settings, its data replaced by this program's (a new solver the first
+            time), and return it to the pool; the program keeps no solver.  For many programs
+            that differ only in their coefficients, e.g. the schedules of a re-timing.
 
         The first solve keeps its Clarabel solver; later solves with the same settings update
         its data in place instead of rebuilding it (when Clarabel allows it and no other thread
         is using it).  ``solve_time`` is the wall time of Clarabel's ``solve`` call itself
         (Clarabel's own counter accumulates across updates).
         """
-        t0 = time.perf_counter()
         b = self.b if b is None else b
+        if pool is not None:
+            return self._solve_pooled(settings, pool, b, q, P_values)
+        t0 = time.perf_counter()
         if self._solver is not None and self._settings is settings and self._lock.acquire(False):
             solver = self._solver
             try:

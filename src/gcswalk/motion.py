@@ -1052,7 +1052,7 @@ def retime_walk(
     WalkResult
         The best schedule; ``edge_overrides`` hold the re-timed steps.
     """
-    from ._conic import CANDIDATE_SETTINGS, FINAL_SETTINGS
+    from ._conic import CANDIDATE_SETTINGS, FINAL_SETTINGS, SolverPool
     from .restriction import solve_restriction
     from .results import SearchStats, Timings
 
@@ -1076,6 +1076,7 @@ def retime_walk(
     round_times: list[float] = []
     sizes = range(min(p, len(blocks)), 0, -1)
     cache: dict = {}  # programs of this call only (each schedule is a new program)
+    solvers = SolverPool()  # the schedules share one sparsity pattern: one solver per settings
     reach = _reach_filter_of(mg) if screen_reach else None
     screened = 0
 
@@ -1083,7 +1084,8 @@ def retime_walk(
     first = (screen_settings or CANDIDATE_SETTINGS) if screen else final
 
     def solve(edges, how=first):
-        return solve_restriction(gcs, walk, xs, xt, edges=edges, settings=how, cache=cache)
+        return solve_restriction(gcs, walk, xs, xt, edges=edges, settings=how, cache=cache,
+                                 pool=solvers)
 
     def count(r) -> None:
         nonlocal solver_s, build_s, n_solves

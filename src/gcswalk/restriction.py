@@ -30,6 +30,7 @@ from ._conic import (
     FINAL_SETTINGS,
     ConicBuilder,
     ConicSolution,
+    SolverPool,
     SolverSettings,
     Status,
     _assemble,
@@ -508,11 +509,14 @@ class WalkProgram:
         x_target=None,
         F: np.ndarray | None = None,
         settings: SolverSettings = FINAL_SETTINGS,
+        pool: SolverPool | None = None,
     ) -> ConicSolution:
         """Solve from ``x_source`` (to ``x_target``), with terminal factor ``F`` if compiled so.
 
         The compiled data is not modified (but for the terminal factor's placeholder entries
         of ``P``, which every solve sets), so one program may be solved from several threads.
+        With ``pool`` the Clarabel solver comes from that :class:`~gcswalk._conic.SolverPool`
+        (shared by programs of the same sparsity pattern).
         """
         c = self.conic
         b = c.b.copy()
@@ -523,7 +527,7 @@ class WalkProgram:
                 raise GCSModelError("this program was compiled for a target point")
             b[self._tgt_rows] = x_target
         if not self.terminal_rows:
-            return c.solve(settings, b=b)
+            return c.solve(settings, b=b, pool=pool)
         if F is None or F.shape != (self.terminal_rows, 1 + self.nK):
             raise GCSModelError("terminal factor F has the wrong shape")
         # ||F0 + Fx y||^2 = y^T Fx^T Fx y + 2 F0^T Fx y + F0^T F0 (Clarabel's P is twice Q)
@@ -536,7 +540,7 @@ class WalkProgram:
         q = c.q.copy()
         q[self._J_cols] += 2.0 * (Fx.T @ F0)
         sol = c.solve(settings, b=b, q=q,
-                      P_values=(self._J_pos, self._J_base + 2.0 * G[ia, ib]))
+                      P_values=(self._J_pos, self._J_base + 2.0 * G[ia, ib]), pool=pool)
         return sol._replace(objective=sol.objective + float(F0 @ F0))
 
     def unpack(self, x: np.ndarray) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
@@ -727,6 +731,7 @@ def solve_restriction(
     terminal: np.ndarray | None = None,
     settings: SolverSettings = FINAL_SETTINGS,
     cache: dict | None = None,
+    pool: SolverPool | None = None,
 ) -> WalkResult:
     """Solve the convex program along a fixed walk.
 
@@ -748,6 +753,9 @@ def solve_restriction(
         Clarabel tolerances (default: the final-solve tolerances of method.md section 9).
     cache : dict, optional
         Program cache (default: per graph).  A re-solve of the same walk only swaps vectors.
+    pool : SolverPool, optional
+        Clarabel solvers shared by programs of the same sparsity pattern (e.g. one walk with
+        re-timed edges): a solver is updated in place instead of built for every program.
 
     Returns
     -------
@@ -775,7 +783,7 @@ def solve_restriction(
         gcs, walk, edges=edges, target_point=x_target is not None,
         terminal_rows=0 if F is None else F.shape[0], cache=cache,
     )
-    sol = prog.solve(x_source, x_target, F, settings)
+    sol = prog.solve(x_source, x_target, F, settings, pool)
     overrides = () if edges is None else tuple(
         (i, e) for i, e in enumerate(prog.edges) if gcs.edge(e.tail, e.head) is not e
     )
