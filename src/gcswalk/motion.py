@@ -1274,6 +1274,9 @@ class _ReachFilter:
         return True
 
     def __call__(self, walk: Sequence[str], x_start) -> bool:
+        if walk[-1] == self.target and len(walk) > 2:  # backward from the goal as well
+            return self.schedule_feasible(walk, [self.dt[e] for e in itertools.pairwise(walk)],
+                                          x_start)
         n, tol = self.n, self.tol
         x = np.asarray(x_start, dtype=float)
         ql = qh = x[:n]
@@ -1320,7 +1323,8 @@ def reach_filter(motion: MotionGraph, tol: float = 1e-6):
     visit changes region (its bounding box, then one pass of interval propagation over its
     faces).  A candidate is rejected when a knot's box leaves
     a region it must end a visit in (with slack ``tol``), or when the goal lies outside the box
-    that a stop at rest can reach.  Every rejected program
+    that a stop at rest can reach; a walk to the target is also followed backward from the goal
+    at rest (:meth:`schedule_feasible`).  Every rejected program
     is infeasible; boxes ignore the coupling between joints, so feasibility is not implied.
 
     Parameters

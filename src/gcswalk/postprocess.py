@@ -32,11 +32,16 @@ def _improves(new: float, old: float) -> bool:
 
 
 def _solve_batch(planner: WalkPlanner, run: _Run, walks, x_source) -> list[WalkResult | None]:
+    """Solve ``walks`` from the source; ``None`` for infeasible ones (also for those the
+    options' candidate filter proves infeasible, which are not solved)."""
     s = planner.options.final_settings
-    out = run.batch([(w, x_source, None, s) for w in walks], post=True)
+    keep = planner.options.candidate_filter
+    ok = [keep is None or keep(w, x_source) for w in walks]
+    solved = iter(run.batch([(w, x_source, None, s) for w, k in zip(walks, ok) if k], post=True))
     results: list[WalkResult | None] = []
-    for w, r in zip(walks, out):
-        if r.status not in Status.OK:
+    for w, k in zip(walks, ok):
+        r = next(solved) if k else None
+        if r is None or r.status not in Status.OK:
             results.append(None)
             continue
         prog, _ = compile_walk(planner.gcs, w,

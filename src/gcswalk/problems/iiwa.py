@@ -510,7 +510,8 @@ def search_options(motion: MotionGraph | None = None, *, retime: bool = True, **
     queries exhausted their budget).  With k = 3 the same queries were solved without a
     single backtrack.
 
-    Candidates are solved on a thread pool (``parallel="threads"``, one worker per core):
+    The re-timing solves each round's schedules on two threads.  Candidates are solved on a
+    thread pool (``parallel="threads"``, one worker per core):
     these programs are large enough (about 100 variables, up to 3300 rows) for Clarabel's
     GIL-free solve to dominate.  On 13 of the queries, alternating with the serial loop in one
     process on the 2-core machine: median 1.96 s against 2.61 s, the same walks.
@@ -522,7 +523,7 @@ def search_options(motion: MotionGraph | None = None, *, retime: bool = True, **
                           "precompute_k_step_table": True, "parallel": "threads",
                           "candidate_filter": reach_filter(mg)}
     if retime:
-        kw["postprocess_hook"] = make_retime_hook(mg)
+        kw["postprocess_hook"] = make_retime_hook(mg, n_workers=2)
     kw.update(overrides)
     return SearchOptions(**kw)
 
