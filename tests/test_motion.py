@@ -383,3 +383,29 @@ def test_schedule_screen_rejects_only_infeasible_schedules():
                      for u, v, t in zip(MAZE_WALK[:-1], MAZE_WALK[1:], dts)]
             assert not solve_restriction(mg.gcs, MAZE_WALK, xs, edges=edges).success, S
     assert rejected > 0 and kept > 0
+
+
+def test_reach_bound_is_below_every_program_optimum():
+    from gcswalk.motion import reach_bound
+    from gcswalk.restriction import compile_walk
+
+    mg = maze_graph()
+    bound, g, rng = reach_bound(mg), mg.gcs, np.random.default_rng(7)
+    v_max = np.asarray(mg.spec.velocity_limits)
+    checked = tight = 0
+    for v in ("A", "B", "S", "F"):
+        for q in mg.regions[v].sample(4, seed=int(rng.integers(1000))):
+            x = np.concatenate([q, rng.uniform(-0.3 * v_max, 0.3 * v_max)])
+            walks = [(v, a, b) for a in g.successors(v) for b in g.successors(a)]
+            for w in walks:
+                F = rng.normal(size=(3, 1 + g.vertex(w[-1]).set.dim))
+                prog, _ = compile_walk(g, w, target_point=w[-1] == mg.target,
+                                       terminal_rows=3, cache={})
+                sol = prog.solve(x, mg.target_point if w[-1] == mg.target else None, F)
+                if sol.status != "solved":
+                    continue
+                lb = bound(w, x, F)
+                assert lb <= sol.objective + 1e-7, (w, lb, sol.objective)
+                checked += 1
+                tight += lb > 0.5 * sol.objective
+    assert checked > 30 and tight > 5

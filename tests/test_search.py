@@ -322,3 +322,40 @@ def test_prefix_reoptimization_ratio(driver):
         starts[ratio] = {key[0][0] for key in program_cache(g)}
     assert starts[1] == {"s"}  # every candidate program starts at the source
     assert starts[1000] > {"s"}  # some were solved from a node's point
+
+
+def test_lazy_greedy_with_a_candidate_bound_pops_the_same_nodes():
+    from gcswalk.motion import reach_bound
+    from gcswalk.problems.arm_planar import (
+        Q_SOURCE,
+        maze_graph,
+        random_query,
+        search_options,
+        synthesize,
+    )
+
+    mg = maze_graph(None)  # goal-conditioned: one synthesis for every query
+    ctg = synthesize(mg)
+    eager = search_options(mg, retime=False)  # greedy, k = 2, prefix re-optimization
+    lazy = search_options(mg, retime=False, candidate_bound=reach_bound(mg))
+    fewer = 0
+    for seed in range(4):
+        qs, qt = random_query(seed) if seed else (Q_SOURCE, random_query(0)[1])
+        xs = mg.source_state(qs)
+        a = shortest_walk(mg.gcs, "A", xs, mg.target, qt, cost_to_go=ctg, options=eager)
+        b = shortest_walk(mg.gcs, "A", xs, mg.target, qt, cost_to_go=ctg, options=lazy)
+        assert a.status == b.status == "solved"
+        assert a.walk == b.walk and b.cost == pytest.approx(a.cost, abs=1e-7)
+        assert a.stats.expansions == b.stats.expansions
+        assert b.num_solves <= a.num_solves
+        fewer += b.num_solves < a.num_solves
+    assert fewer == 4
+    # a search that exhausts every candidate solves them all, lazily or not
+    stuck = dict(retime=False, prefix_reoptimization=False)
+    xs = mg.source_state(Q_SOURCE)
+    qt = random_query(0)[1]
+    a = shortest_walk(mg.gcs, "A", xs, mg.target, qt, cost_to_go=ctg,
+                      options=search_options(mg, **stuck))
+    b = shortest_walk(mg.gcs, "A", xs, mg.target, qt, cost_to_go=ctg,
+                      options=search_options(mg, candidate_bound=reach_bound(mg), **stuck))
+    assert a.status == b.status == "infeasible" and a.num_solves == b.num_solves

@@ -54,6 +54,7 @@ __all__ = [
     "motion_edge_kwargs",
     "motion_graph_of",
     "overlap_pairs",
+    "reach_bound",
     "reach_filter",
     "retime_blocks",
     "retime_walk",
@@ -1273,6 +1274,52 @@ class _ReachFilter:
             ql, qh, vl, vh = pql, pqh, pvl, pvh
         return True
 
+    def last_box(self, walk: Sequence[str], x_start):
+        """Box ``(lo, hi)`` of the last knot ``(q, q̇[, g])`` of a walk through regions from
+        ``x_start``; ``None`` when a knot's box empties (the walk is infeasible)."""
+        n = self.n
+        x = np.asarray(x_start, dtype=float)
+        ql = qh = x[:n]
+        vl = vh = x[n:2 * n]
+        for u, v in itertools.pairwise(walk):
+            dt = self.dt[(u, v)]
+            dv = self.amax * dt
+            nvl, nvh = np.maximum(vl - dv, -self.vmax), np.minimum(vh + dv, self.vmax)
+            ql, qh = ql + 0.5 * dt * (vl + nvl), qh + 0.5 * dt * (vh + nvh)
+            vl, vh = nvl, nvh
+            box = self._tighten((u, v), ql, qh)
+            if box is None:
+                return None
+            ql, qh = box
+        rest = x[2 * n:]
+        return np.concatenate([ql, vl, rest]), np.concatenate([qh, vh, rest])
+
+    def bound(self, walk: Sequence[str], x_start, F=None) -> float:
+        """Lower bound on the program of ``walk`` from ``x_start`` with terminal factor ``F``.
+
+        Every visit costs at least its ``Δt`` (``Δt + w ||u||²`` with ``w >= 0``), and
+        ``||F [1; y]||²`` is at least ``sum_i max(0, |f_i(c)| - |F_i| r)²`` over the last
+        knot's box (centre ``c``, half-widths ``r``); at the target ``y`` is the goal itself.
+        ``inf`` when a knot's box is empty.
+        """
+        steps = sum(self.dt[e] for e in itertools.pairwise(walk))
+        if F is None:
+            return steps
+        x = np.asarray(x_start, dtype=float)
+        if walk[-1] == self.target:
+            g = self._goal(x, None)
+            if g is None:
+                return steps
+            f = F[:, 0] + F[:, 1:] @ np.concatenate([g, x[2 * self.n:]])
+            return steps + float(f @ f)
+        box = self.last_box(walk, x)
+        if box is None:
+            return math.inf
+        lo, hi = box
+        c, r = 0.5 * (lo + hi), 0.5 * (hi - lo)
+        d = np.maximum(np.abs(F[:, 0] + F[:, 1:] @ c) - np.abs(F[:, 1:]) @ r, 0.0)
+        return steps + float(d @ d)
+
     def __call__(self, walk: Sequence[str], x_start) -> bool:
         if walk[-1] == self.target and len(walk) > 2:  # backward from the goal as well
             return self.schedule_feasible(walk, [self.dt[e] for e in itertools.pairwise(walk)],
@@ -1342,6 +1389,17 @@ def reach_filter(motion: MotionGraph, tol: float = 1e-6):
     if motion.spec.order != "acceleration":
         return None
     return _ReachFilter(motion, float(tol))
+
+
+def reach_bound(motion: MotionGraph):
+    """A ``SearchOptions.candidate_bound`` for motion graphs: visit durations plus a bound on
+    the cost-to-go over the last knot's reachable box (:meth:`_ReachFilter.bound`).
+
+    Valid for the true cost ``Δt + w ||u||²`` (``w >= 0``) with the search's terminal factor;
+    ``None`` for the jerk variant.
+    """
+    f = _reach_filter_of(motion)
+    return None if f is None else f.bound
 
 
 def make_retime_hook(motion: MotionGraph, **kwargs):

@@ -100,6 +100,16 @@ class SearchOptions:
         only reject programs that have no feasible point: a problem's exact discrete
         bookkeeping (the object sizes that a sequence of flips leaves, skill chaining) or a
         sound reachability test (:func:`gcswalk.motion.reach_filter`).
+    candidate_bound : callable, optional
+        ``bound(walk, x_start, F) -> float``: a lower bound on the optimal value of the
+        candidate program (``walk`` from ``x_start`` as for ``candidate_filter``, with terminal
+        factor ``F`` or ``None``).  The greedy driver then solves candidates lazily, smallest
+        bound first, in batches of twice the pool size, and stops at the first solved child
+        whose key is below every unsolved bound: it pops the same nodes as when every candidate
+        is solved at expansion (unsolved ones stay in the level for backtracking).  Ignored
+        with ``goal_test_on_generation`` and by the A*-like driver.  A bound above the optimum
+        changes the search: it must be a proved one (e.g.
+        :func:`gcswalk.motion.reach_bound`).
     time_limit : float
         Wall-clock limit in seconds; exceeding it returns status ``timeout``.
     parallel : {"serial", "threads", "processes"}
@@ -133,6 +143,7 @@ class SearchOptions:
     max_cycle_passes: int = 10
     postprocess_hook: Callable | None = field(default=None, compare=False)
     candidate_filter: Callable | None = field(default=None, compare=False)
+    candidate_bound: Callable | None = field(default=None, compare=False)
     time_limit: float = math.inf
     parallel: str = "serial"
     n_workers: int | None = None
@@ -181,6 +192,15 @@ class _Node:
 
 class _Deadline(Exception):
     pass
+
+
+class _Pending:
+    """A candidate not solved yet (lazy greedy levels, see ``SearchOptions.candidate_bound``)."""
+
+    __slots__ = ("cand", "parent", "task")
+
+    def __init__(self, parent: _Node, cand: tuple, task: tuple) -> None:
+        self.parent, self.cand, self.task = parent, cand, task
 
 
 class _Run:
@@ -472,10 +492,9 @@ class WalkPlanner:
         self.table_build_s = time.perf_counter() - t0
         return table
 
-    def _expand(self, run: _Run, node: _Node, x_source) -> list[tuple[float, _Node]]:
-        """Solve every candidate of ``node``; return (score, child) in candidate order."""
+    def _tasks(self, run: _Run, node: _Node, cands, x_source) -> list[tuple]:
+        """The programs of ``node``'s candidates: (walk, start point, factor, settings)."""
         opts = self.options
-        cands = self._candidates(node, x_source)
         prefix_mode = self._prefix_mode(node)
         tasks = []
         for c in cands:
@@ -484,9 +503,13 @@ class WalkPlanner:
                 tasks.append((node.walk + c[1:], x_source, F, opts.candidate_settings))
             else:
                 tasks.append((c, node.points[-1], F, opts.candidate_settings))
-        results = run.batch(tasks)
+        return tasks
+
+    def _children(self, run: _Run, node: _Node, cands, tasks, results):
+        """(score, child) of every feasible candidate, in candidate order."""
+        prefix_mode = self._prefix_mode(node)
         # scores are full costs whenever the option is on (the A*-like driver keys on them)
-        offset = node.g if opts.prefix_reoptimization and not prefix_mode else 0.0
+        offset = node.g if self.options.prefix_reoptimization and not prefix_mode else 0.0
         children = []
         for c, task, r in zip(cands, tasks, results):
             if r.status not in Status.OK:
@@ -494,6 +517,15 @@ class WalkPlanner:
             prog = self._cache_program(task[0], run, task[2])
             child = self._child(node, (*node.walk, c[1]), c, prog, r, prefix_mode)
             children.append((offset + r.objective, child))
+        return children
+
+    def _expand(self, run: _Run, node: _Node, x_source) -> list[tuple[float, _Node]]:
+        """Solve every candidate of ``node``; return (score, child) in candidate order."""
+        opts = self.options
+        cands = self._candidates(node, x_source)
+        prefix_mode = self._prefix_mode(node)
+        tasks = self._tasks(run, node, cands, x_source)
+        children = self._children(run, node, cands, tasks, run.batch(tasks))
         if opts.goal_test_on_generation:
             children += self._goal_tests(run, node, [ch for _, ch in children], x_source,
                                          prefix_mode)
@@ -595,18 +627,64 @@ class WalkPlanner:
         st = self.options.candidate_settings
         return score - (st.tol_gap_abs + st.tol_gap_rel * abs(score))
 
+    def _lazy_level(self, run: _Run, node: _Node, x_source, counter: int):
+        """``node``'s candidates as unsolved entries keyed by a lower bound on their score.
+
+        Each entry is ``(bound, counter, _Pending)`` with the counter the eager expansion would
+        give its child, so pops come in the same order (see :meth:`_solve_pending`).
+        """
+        opts = self.options
+        cands = self._candidates(node, x_source)
+        tasks = self._tasks(run, node, cands, x_source)
+        st = opts.candidate_settings
+        level = []
+        for c, task in zip(cands, tasks):
+            lb = float(opts.candidate_bound(task[0], task[1], task[2]))
+            if math.isfinite(lb):
+                # below the eager key: the solves' gap tolerance (a finished walk's key is
+                # lower by that) and rounding of the bound
+                lb -= 2.0 * (st.tol_gap_abs + st.tol_gap_rel * abs(lb)) + 1e-9 * (1.0 + abs(lb))
+            elif math.isnan(lb):
+                lb = -math.inf
+            counter += 1
+            level.append((lb, counter, _Pending(node, c, task)))
+        heapq.heapify(level)
+        return level, counter
+
+    def _solve_pending(self, run: _Run, Q: list, size: int) -> None:
+        """Solve the unsolved entries at the top of ``Q`` (at most ``size``) and push back the
+        feasible ones with their true keys.
+
+        A solved entry on top is then the entry the eager search (every candidate solved at
+        expansion) would pop: every unsolved entry's bound is at most its own key.
+        """
+        batch = []
+        while Q and isinstance(Q[0][2], _Pending) and len(batch) < size:
+            batch.append(heapq.heappop(Q))
+        tasks = [e[2].task for e in batch]
+        for e, r in zip(batch, run.batch(tasks)):
+            pend = e[2]
+            got = self._children(run, pend.parent, [pend.cand], [pend.task], [r])
+            for score, child in got:
+                heapq.heappush(Q, (self._key(score, child), e[1], child))
+
     def _greedy(self, run: _Run, source: str, x_source, stats):
         opts = self.options
         root = _Node((source,), (x_source,), (), 0.0, (source,))
         counter = 0
         levels: list[list] = [[(0.0, counter, root)]]
         tag_pops: dict[tuple[str, ...], int] = {}
+        lazy = opts.candidate_bound is not None and not opts.goal_test_on_generation
+        batch_size = 2 * max(1, self._executor.workers)
         while levels:
             run.check_time()
             Q = levels[-1]
             if not Q:
                 levels.pop()
                 stats["backtracks"] += 1
+                continue
+            if isinstance(Q[0][2], _Pending):
+                self._solve_pending(run, Q, batch_size)
                 continue
             _, _, node = heapq.heappop(Q)
             tag_pops[node.tag] = tag_pops.get(node.tag, 0) + 1
@@ -616,15 +694,18 @@ class WalkPlanner:
                 return Status.SOLVED, node
             if self._repeats(node):
                 continue
-            children = self._expand(run, node, x_source)
+            if lazy:
+                level, counter = self._lazy_level(run, node, x_source, counter)
+            else:
+                children = self._expand(run, node, x_source)
+                level = []
+                for score, child in children:
+                    counter += 1
+                    level.append((self._key(score, child), counter, child))
+                heapq.heapify(level)
             stats["expansions"] += 1
             if stats["expansions"] >= opts.max_expansions:
                 return Status.BUDGET_EXHAUSTED, None
-            level = []
-            for score, child in children:
-                counter += 1
-                level.append((self._key(score, child), counter, child))
-            heapq.heapify(level)
             levels.append(level)
         return Status.INFEASIBLE, None
 

@@ -44,6 +44,7 @@ from ..motion import (
     load_regions_yaml,
     make_retime_hook,
     overlap_pairs,
+    reach_bound,
     reach_filter,
     sample_trajectory,
 )
@@ -521,7 +522,7 @@ def search_options(motion: MotionGraph | None = None, *, retime: bool = True, **
     mg = iiwa_graph() if motion is None else motion
     kw: dict[str, Any] = {"driver": "greedy", "lookahead": LOOKAHEAD,
                           "precompute_k_step_table": True, "parallel": "threads",
-                          "candidate_filter": reach_filter(mg)}
+                          "candidate_filter": reach_filter(mg), "candidate_bound": reach_bound(mg)}
     if retime:
         kw["postprocess_hook"] = make_retime_hook(mg, n_workers=2)
     kw.update(overrides)
