@@ -225,3 +225,14 @@ def test_solver_pool_shares_one_solver_across_coefficient_changes():
     # one pattern and one setting: a single solver went round
     assert [len(v) for v in pool._free.values()] == [1]
     assert next(iter(pool._free))[1] is FINAL_SETTINGS
+
+
+def test_solver_pool_forgets_the_least_recently_used_patterns():
+    from gcswalk._conic import SolverPool
+
+    pool = SolverPool(maxsize=2)
+    pool.give("a", 1)
+    pool.give("b", 2)
+    assert pool.take("a") == 1  # "a" is now the most recent key (with no free solver)
+    pool.give("c", 3)  # evicts "b"
+    assert pool.take("b") is None and pool.take("c") == 3 and pool.take("a") is None

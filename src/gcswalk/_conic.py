@@ -11,6 +11,7 @@ from __future__ import annotations
 import hashlib
 import threading
 import time
+from collections import OrderedDict
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -479,22 +480,31 @@ class SolverPool:
     have the same pattern; solving them through one pool builds one Clarabel solver per pattern
     and settings and updates its data in place for every other program, instead of building a
     solver per program.  Thread-safe: a lent solver is out of the pool until it is returned.
+    Solvers of at most ``maxsize`` patterns (with their settings) are kept.
     """
 
-    def __init__(self) -> None:
-        self._free: dict = {}
+    def __init__(self, maxsize: int = 256) -> None:
+        self.maxsize = int(maxsize)
+        self._free: OrderedDict = OrderedDict()
         self._lock = threading.Lock()
 
     def take(self, key):
         """A free solver for ``key`` (removed from the pool), or ``None``."""
         with self._lock:
             free = self._free.get(key)
-            return free.pop() if free else None
+            if not free:
+                return None
+            self._free.move_to_end(key)
+            return free.pop()
 
     def give(self, key, solver) -> None:
-        """Return ``solver`` to the pool under ``key``."""
+        """Return ``solver`` to the pool under ``key`` (the least recently used patterns
+        beyond ``maxsize`` are forgotten)."""
         with self._lock:
             self._free.setdefault(key, []).append(solver)
+            self._free.move_to_end(key)
+            while len(self._free) > self.maxsize:
+                self._free.popitem(last=False)
 
 
 class ConicProgram:

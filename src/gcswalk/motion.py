@@ -26,6 +26,7 @@ import math
 import os
 import time
 import weakref
+from collections import OrderedDict
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 
@@ -1053,7 +1054,7 @@ def retime_walk(
     WalkResult
         The best schedule; ``edge_overrides`` hold the re-timed steps.
     """
-    from ._conic import CANDIDATE_SETTINGS, FINAL_SETTINGS, SolverPool
+    from ._conic import CANDIDATE_SETTINGS, FINAL_SETTINGS
     from .restriction import solve_restriction
     from .results import SearchStats, Timings
 
@@ -1077,7 +1078,7 @@ def retime_walk(
     round_times: list[float] = []
     sizes = range(min(p, len(blocks)), 0, -1)
     cache: dict = {}  # programs of this call only (each schedule is a new program)
-    solvers = SolverPool()  # the schedules share one sparsity pattern: one solver per settings
+    solvers = _retime_pool(mg)  # a walk's schedules share a pattern: one solver per settings
     reach = _reach_filter_of(mg) if screen_reach else None
     screened = 0
 
@@ -1181,6 +1182,7 @@ class _ReachFilter:
         self.goal_at = spec.state_dim if motion.goal_in_state else None
         self.goal = None if motion.target_point is None else np.asarray(motion.target_point)
         self.dt = {e.key: edge_dt(e, spec) for e in motion.gcs.edges}
+        self._memo: OrderedDict = OrderedDict()  # walk -> (start point, last knot's boxes)
         # the end knot of a visit lies in its region, or in the overlap for a region change
         self.rows = {}
         for u, v in self.dt:
@@ -1234,20 +1236,12 @@ class _ReachFilter:
         g = self._goal(x, goal)
         if walk[-1] != self.target or g is None or len(walk) < 2:
             return True
-        ql = qh = x[:n]
-        vl = vh = x[n:2 * n]
-        fwd = [(ql, qh, vl, vh)]
+        fwd = [(x[:n], x[:n], x[n:2 * n], x[n:2 * n])]
         for j in range(len(walk) - 2):  # forward to the last knot before the target
-            u, v, dt = walk[j], walk[j + 1], float(dts[j])
-            dv = self.amax * dt
-            nvl, nvh = np.maximum(vl - dv, -self.vmax), np.minimum(vh + dv, self.vmax)
-            ql, qh = ql + 0.5 * dt * (vl + nvl), qh + 0.5 * dt * (vh + nvh)
-            vl, vh = nvl, nvh
-            box = self._tighten((u, v), ql, qh)
-            if box is None:
+            state = self._step(walk[j], walk[j + 1], fwd[-1], float(dts[j]))
+            if state is None:
                 return False
-            ql, qh = box
-            fwd.append((ql, qh, vl, vh))
+            fwd.append(state)
         # the last piece stops at the goal: |q̇| <= a_max Δt and q = g - q̇ Δt / 2
         dt = float(dts[len(walk) - 2])
         dv = self.amax * dt
@@ -1274,24 +1268,45 @@ class _ReachFilter:
             ql, qh, vl, vh = pql, pqh, pvl, pvh
         return True
 
+    def _step(self, u: str, v: str, state, dt: float | None = None):
+        """Boxes ``(ql, qh, vl, vh)`` of the end knot of visit ``u -> v`` (None: empty)."""
+        ql, qh, vl, vh = state
+        dt = self.dt[(u, v)] if dt is None else dt
+        dv = self.amax * dt
+        nvl, nvh = np.maximum(vl - dv, -self.vmax), np.minimum(vh + dv, self.vmax)
+        ql, qh = ql + 0.5 * dt * (vl + nvl), qh + 0.5 * dt * (vh + nvh)
+        box = self._tighten((u, v), ql, qh)
+        return None if box is None else (box[0], box[1], nvl, nvh)
+
+    def _forward(self, walk: tuple, x: np.ndarray):
+        """Boxes of the last knot of a walk through regions from ``x`` (None: empty).
+
+        Kept per walk prefix (LRU): the candidates of one node share their first steps.
+        """
+        hit = self._memo.get(walk)
+        if hit is not None and np.array_equal(hit[0], x):
+            self._memo.move_to_end(walk)
+            return hit[1]
+        if len(walk) == 1:
+            n = self.n
+            state = (x[:n], x[:n], x[n:2 * n], x[n:2 * n])
+        else:
+            prev = self._forward(walk[:-1], x)
+            state = None if prev is None else self._step(walk[-2], walk[-1], prev)
+        self._memo[walk] = (x.copy(), state)
+        if len(self._memo) > 4096:
+            self._memo.popitem(last=False)
+        return state
+
     def last_box(self, walk: Sequence[str], x_start):
         """Box ``(lo, hi)`` of the last knot ``(q, q̇[, g])`` of a walk through regions from
         ``x_start``; ``None`` when a knot's box empties (the walk is infeasible)."""
-        n = self.n
         x = np.asarray(x_start, dtype=float)
-        ql = qh = x[:n]
-        vl = vh = x[n:2 * n]
-        for u, v in itertools.pairwise(walk):
-            dt = self.dt[(u, v)]
-            dv = self.amax * dt
-            nvl, nvh = np.maximum(vl - dv, -self.vmax), np.minimum(vh + dv, self.vmax)
-            ql, qh = ql + 0.5 * dt * (vl + nvl), qh + 0.5 * dt * (vh + nvh)
-            vl, vh = nvl, nvh
-            box = self._tighten((u, v), ql, qh)
-            if box is None:
-                return None
-            ql, qh = box
-        rest = x[2 * n:]
+        state = self._forward(tuple(walk), x)
+        if state is None:
+            return None
+        ql, qh, vl, vh = state
+        rest = x[2 * self.n:]
         return np.concatenate([ql, vl, rest]), np.concatenate([qh, vh, rest])
 
     def bound(self, walk: Sequence[str], x_start, F=None) -> float:
@@ -1321,36 +1336,39 @@ class _ReachFilter:
         return steps + float(d @ d)
 
     def __call__(self, walk: Sequence[str], x_start) -> bool:
+        walk = tuple(walk)
         if walk[-1] == self.target and len(walk) > 2:  # backward from the goal as well
             return self.schedule_feasible(walk, [self.dt[e] for e in itertools.pairwise(walk)],
                                           x_start)
-        n, tol = self.n, self.tol
         x = np.asarray(x_start, dtype=float)
-        ql = qh = x[:n]
-        vl = vh = x[n:2 * n]
-        for u, v in itertools.pairwise(walk):
-            dt = self.dt[(u, v)]
-            dv = self.amax * dt
-            if v == self.target:
-                # the last piece stops at q_t: q̇ = -a Δt, so |q̇| <= a_max Δt, q_t = q + q̇ Δt / 2
-                g = self._goal(x, None)
-                lo, hi = np.maximum(vl, -dv), np.minimum(vh, dv)
-                if np.any(lo > hi + tol):
-                    return False
-                return g is None or bool(np.all(ql + 0.5 * dt * lo <= g + tol)
-                                         and np.all(g <= qh + 0.5 * dt * hi + tol))
-            # knot velocities within limits; the displacement is Δt times the mean velocity
-            nvl, nvh = np.maximum(vl - dv, -self.vmax), np.minimum(vh + dv, self.vmax)
-            ql, qh = ql + 0.5 * dt * (vl + nvl), qh + 0.5 * dt * (vh + nvh)
-            vl, vh = nvl, nvh
-            box = self._tighten((u, v), ql, qh)
-            if box is None:
-                return False
-            ql, qh = box
-        return True
+        if walk[-1] != self.target:
+            return self._forward(walk, x) is not None
+        # one step to the goal: it stops at q_t, so |q̇| <= a_max Δt and q_t = q + q̇ Δt / 2
+        n, tol = self.n, self.tol
+        g = self._goal(x, None)
+        if g is None:
+            return True
+        dt = self.dt[walk]
+        dv = self.amax * dt
+        lo, hi = np.maximum(x[n:2 * n], -dv), np.minimum(x[n:2 * n], dv)
+        if np.any(lo > hi + tol):
+            return False
+        return bool(np.all(x[:n] + 0.5 * dt * lo <= g + tol)
+                    and np.all(g <= x[:n] + 0.5 * dt * hi + tol))
 
 
 _REACH: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_RETIME_POOLS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _retime_pool(motion: MotionGraph):
+    """The Clarabel solvers of :func:`retime_walk` on ``motion``, kept across calls (the same
+    walks come back query after query)."""
+    from ._conic import SolverPool
+
+    if motion not in _RETIME_POOLS:
+        _RETIME_POOLS[motion] = SolverPool()
+    return _RETIME_POOLS[motion]
 
 
 def _reach_filter_of(motion: MotionGraph):
