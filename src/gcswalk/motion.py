@@ -1176,7 +1176,7 @@ class _ReachFilter:
 
     def __init__(self, motion: MotionGraph, tol: float) -> None:
         spec = motion.spec
-        self.gcs, self.target, self.n, self.tol = motion.gcs, motion.target, spec.n, tol
+        self.target, self.n, self.tol = motion.target, spec.n, tol
         self.vmax = np.asarray(spec.velocity_limits, dtype=float)
         self.amax = np.asarray(spec.control_limits, dtype=float)
         self.goal_at = spec.state_dim if motion.goal_in_state else None
@@ -1337,24 +1337,10 @@ class _ReachFilter:
 
     def __call__(self, walk: Sequence[str], x_start) -> bool:
         walk = tuple(walk)
-        if walk[-1] == self.target and len(walk) > 2:  # backward from the goal as well
+        if walk[-1] == self.target:  # backward from the goal at rest as well
             return self.schedule_feasible(walk, [self.dt[e] for e in itertools.pairwise(walk)],
                                           x_start)
-        x = np.asarray(x_start, dtype=float)
-        if walk[-1] != self.target:
-            return self._forward(walk, x) is not None
-        # one step to the goal: it stops at q_t, so |q̇| <= a_max Δt and q_t = q + q̇ Δt / 2
-        n, tol = self.n, self.tol
-        g = self._goal(x, None)
-        if g is None:
-            return True
-        dt = self.dt[walk]
-        dv = self.amax * dt
-        lo, hi = np.maximum(x[n:2 * n], -dv), np.minimum(x[n:2 * n], dv)
-        if np.any(lo > hi + tol):
-            return False
-        return bool(np.all(x[:n] + 0.5 * dt * lo <= g + tol)
-                    and np.all(g <= x[:n] + 0.5 * dt * hi + tol))
+        return self._forward(walk, np.asarray(x_start, dtype=float)) is not None
 
 
 _REACH: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -1386,11 +1372,10 @@ def reach_filter(motion: MotionGraph, tol: float = 1e-6):
     ``v_max``, the position moves by ``Δt`` times the mean of two consecutive knot velocities,
     and each knot's box is shrunk to its region, or to the overlap of the two regions where a
     visit changes region (its bounding box, then one pass of interval propagation over its
-    faces).  A candidate is rejected when a knot's box leaves
-    a region it must end a visit in (with slack ``tol``), or when the goal lies outside the box
-    that a stop at rest can reach; a walk to the target is also followed backward from the goal
-    at rest (:meth:`schedule_feasible`).  Every rejected program
-    is infeasible; boxes ignore the coupling between joints, so feasibility is not implied.
+    faces).  A walk to the target is also followed backward from the goal at rest
+    (:meth:`_ReachFilter.schedule_feasible`).  A candidate is rejected when a knot's box
+    leaves a set it must lie in (with slack ``tol``); every rejected program is infeasible.
+    The boxes ignore the coupling between joints, so a kept program may still be infeasible.
 
     Parameters
     ----------
