@@ -1343,6 +1343,8 @@ class _ReachFilter:
         return self._forward(walk, np.asarray(x_start, dtype=float)) is not None
 
 
+#: Slack of the reachability tests (see :func:`reach_filter`).
+_REACH_TOL = 1e-6
 _REACH: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 _RETIME_POOLS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
@@ -1360,11 +1362,12 @@ def _retime_pool(motion: MotionGraph):
 def _reach_filter_of(motion: MotionGraph):
     """:func:`reach_filter` with the default tolerance, built once per motion graph."""
     if motion not in _REACH:
-        _REACH[motion] = reach_filter(motion)
+        _REACH[motion] = (_ReachFilter(motion, _REACH_TOL)
+                          if motion.spec.order == "acceleration" else None)
     return _REACH[motion]
 
 
-def reach_filter(motion: MotionGraph, tol: float = 1e-6):
+def reach_filter(motion: MotionGraph, tol: float = _REACH_TOL):
     """A sound ``SearchOptions.candidate_filter`` from the limits: reachable boxes per knot.
 
     From the program's fixed first knot, every joint's position and velocity at the next knots
@@ -1387,10 +1390,13 @@ def reach_filter(motion: MotionGraph, tol: float = 1e-6):
     Returns
     -------
     callable or None
-        ``filter(walk, x_start) -> bool``; ``None`` for the jerk variant (not covered).
+        ``filter(walk, x_start) -> bool`` (with the default ``tol``, one per motion graph,
+        shared with :func:`reach_bound` and the re-timing); ``None`` for the jerk variant.
     """
     if motion.spec.order != "acceleration":
         return None
+    if tol == _REACH_TOL:
+        return _reach_filter_of(motion)
     return _ReachFilter(motion, float(tol))
 
 

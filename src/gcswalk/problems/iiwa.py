@@ -511,11 +511,13 @@ def search_options(motion: MotionGraph | None = None, *, retime: bool = True, **
     queries exhausted their budget).  With k = 3 the same queries were solved without a
     single backtrack.
 
-    The re-timing solves each round's schedules on two threads.  Candidates are solved on a
-    thread pool (``parallel="threads"``, one worker per core):
-    these programs are large enough (about 100 variables, up to 3300 rows) for Clarabel's
-    GIL-free solve to dominate.  On 13 of the queries, alternating with the serial loop in one
-    process on the 2-core machine: median 1.96 s against 2.61 s, the same walks.
+    Candidates that :func:`gcswalk.motion.reach_filter` proves infeasible are skipped, and
+    the others are solved lazily, smallest :func:`gcswalk.motion.reach_bound` first: the
+    same walks, with 72 solves per query instead of 857 (Table 1, docs/table1.md).  They are
+    solved on a thread pool (``parallel="threads"``, one worker per core), as are the
+    re-timing's schedules: these programs are large enough (about 100 variables, up to 3300
+    rows) for Clarabel's GIL-free solve to dominate (13 queries alternating with the serial
+    loop on the 2-core machine: median 1.96 s against 2.61 s, the same walks).
     """
     from ..search import SearchOptions
 
