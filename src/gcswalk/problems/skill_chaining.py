@@ -799,21 +799,21 @@ def symmetry_group(mirror: bool = True):
 
 
 # ---------------------------------------------------------------------- candidate filter
-def target_fits(walk: Sequence[str], x_source, tol: float = 1e-6) -> bool:
+def target_fits(walk: Sequence[str], x_start, tol: float = 1e-6) -> bool:
     """Whether a walk ending at the target can leave every object inside the target interval.
 
     Sizes and the interval are copied along every edge, a flip of object ``i`` swaps
     ``(w_i, h_i)`` and moves its centre by ``-(w_i + h_i)`` (left) or ``+(w_i + h_i)``
     (right), and only a pick-and-place of ``i`` sets its centre freely.  So the half-widths at
-    the target, and the centre of every object the walk never picks, follow from the source
-    point and the walk's vertices alone.  The target set needs ``2 sum_i w_i <= t_u - t_b``
+    the target, and the centre of every object the walk never picks, follow from its first
+    point ``x_start`` and its vertices alone.  The target set needs ``2 sum_i w_i <= t_u - t_b``
     and ``t_b <= x_i - w_i``, ``x_i + w_i <= t_u``.  ``False`` proves the walk infeasible (the
     search's ``candidate_filter``); walks ending elsewhere pass.
     """
     if walk[-1] != TARGET or walk[0] == TARGET:
         return True
     lay = _layout_of(walk[0])  # every vertex but the target carries x, w, h, t_b, t_u
-    x = np.asarray(x_source, dtype=float)
+    x = np.asarray(x_start, dtype=float)
     c = [float(x[lay[f"x{i}"]]) for i in range(3)]
     w = [float(x[lay[f"w{i}"]]) for i in range(3)]
     h = [float(x[lay[f"h{i}"]]) for i in range(3)]
