@@ -1077,8 +1077,8 @@ def retime_walk(
     solver_s, build_s, times, n_solves = 0.0, 0.0, [], 0
     round_times: list[float] = []
     sizes = range(min(p, len(blocks)), 0, -1)
-    cache: dict = {}  # programs of this call only (each schedule is a new program)
-    solvers = _retime_pool(mg)  # a walk's schedules share a pattern: one solver per settings
+    # the same walks and schedules come back query after query: programs and solvers are kept
+    cache, solvers = _retime_state(mg)
     reach = _reach_filter_of(mg) if screen_reach else None
     screened = 0
 
@@ -1349,13 +1349,14 @@ _REACH: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 _RETIME_POOLS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
-def _retime_pool(motion: MotionGraph):
-    """The Clarabel solvers of :func:`retime_walk` on ``motion``, kept across calls (the same
-    walks come back query after query)."""
+def _retime_state(motion: MotionGraph):
+    """The compiled programs and Clarabel solvers of :func:`retime_walk` on ``motion``, kept
+    across calls (both bounded, least recently used first out)."""
     from ._conic import SolverPool
+    from .restriction import ProgramCache
 
     if motion not in _RETIME_POOLS:
-        _RETIME_POOLS[motion] = SolverPool()
+        _RETIME_POOLS[motion] = (ProgramCache(256), SolverPool())
     return _RETIME_POOLS[motion]
 
 
