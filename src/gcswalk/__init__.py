@@ -4,7 +4,7 @@ Build a :class:`GraphOfConvexSets`, optionally synthesize cost-to-go lower bound
 walk queries.  The public API is re-exported here; modules starting with ``_`` are private.
 """
 
-from ._conic import SolverSettings, Status
+from ._conic import SolverPool, SolverSettings, Status
 from .baselines.enumerate import EnumerationResult, enumerate_walks
 from .costs import (
     NormCost,
@@ -74,6 +74,7 @@ __all__ = [
     "SearchOptions",
     "SearchStats",
     "SolverError",
+    "SolverPool",
     "SolverSettings",
     "Status",
     "SymmetryGroup",

@@ -515,7 +515,7 @@ class WalkProgram:
 
         The compiled data is not modified (but for the terminal factor's placeholder entries
         of ``P``, which every solve sets), so one program may be solved from several threads.
-        With ``pool`` the Clarabel solver comes from that :class:`~gcswalk._conic.SolverPool`
+        With ``pool`` the Clarabel solver comes from that :class:`~gcswalk.SolverPool`
         (shared by programs of the same sparsity pattern).
         """
         c = self.conic
