@@ -24,6 +24,7 @@ import importlib.resources
 import itertools
 import math
 import os
+import threading
 import time
 import weakref
 from collections import OrderedDict
@@ -1183,6 +1184,7 @@ class _ReachFilter:
         self.goal = None if motion.target_point is None else np.asarray(motion.target_point)
         self.dt = {e.key: edge_dt(e, spec) for e in motion.gcs.edges}
         self._memo: OrderedDict = OrderedDict()  # walk -> (start point, last knot's boxes)
+        self._lock = threading.Lock()
         # the end knot of a visit lies in its region, or in the overlap for a region change
         self.rows = {}
         for u, v in self.dt:
@@ -1283,19 +1285,21 @@ class _ReachFilter:
 
         Kept per walk prefix (LRU): the candidates of one node share their first steps.
         """
-        hit = self._memo.get(walk)
-        if hit is not None and np.array_equal(hit[0], x):
-            self._memo.move_to_end(walk)
-            return hit[1]
+        with self._lock:  # one filter may serve planners in several threads
+            hit = self._memo.get(walk)
+            if hit is not None and np.array_equal(hit[0], x):
+                self._memo.move_to_end(walk)
+                return hit[1]
         if len(walk) == 1:
             n = self.n
             state = (x[:n], x[:n], x[n:2 * n], x[n:2 * n])
         else:
             prev = self._forward(walk[:-1], x)
             state = None if prev is None else self._step(walk[-2], walk[-1], prev)
-        self._memo[walk] = (x.copy(), state)
-        if len(self._memo) > 4096:
-            self._memo.popitem(last=False)
+        with self._lock:
+            self._memo[walk] = (x.copy(), state)
+            if len(self._memo) > 4096:
+                self._memo.popitem(last=False)
         return state
 
     def last_box(self, walk: Sequence[str], x_start):
