@@ -635,16 +635,25 @@ class ProgramCache(OrderedDict):
         self.maxsize = maxsize
 
     def get(self, key, default=None):
-        if key in self:
+        # single dict operations only: another thread may evict ``key`` at any point
+        try:
+            value = self[key]
+        except KeyError:
+            return default
+        try:
             self.move_to_end(key)
-            return self[key]
-        return default
+        except KeyError:  # evicted meanwhile
+            pass
+        return value
 
     def __setitem__(self, key, value) -> None:
         super().__setitem__(key, value)
-        self.move_to_end(key)
-        while len(self) > self.maxsize:
-            self.popitem(last=False)
+        try:
+            self.move_to_end(key)
+            while len(self) > self.maxsize:
+                self.popitem(last=False)
+        except KeyError:  # emptied or moved by another thread meanwhile
+            pass
 
 
 _CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
