@@ -1009,7 +1009,10 @@ def retime_walk(
     ``S`` of at most ``p`` blocks, the first step of each block in ``S`` gets ``fine_dt`` (all
     other steps the spec's ``dt``) and the fixed walk is re-solved with per-step edge overrides.
     The feasible schedule of smallest total duration wins (ties: smaller cost); the input is
-    always a candidate, so re-timing never lengthens the trajectory.
+    always a candidate, so re-timing never lengthens the trajectory.  The schedules' programs
+    share a sparsity pattern, so they share Clarabel solvers (:class:`~gcswalk.SolverPool`);
+    programs and solvers are kept per motion graph (at most 256 of each pattern kind, least
+    recently used out), as the same walks come back query after query.
 
     Parameters
     ----------
