@@ -1011,8 +1011,8 @@ def retime_walk(
     The feasible schedule of smallest total duration wins (ties: smaller cost); the input is
     always a candidate, so re-timing never lengthens the trajectory.  The schedules' programs
     share a sparsity pattern, so they share Clarabel solvers (:class:`~gcswalk.SolverPool`);
-    programs and solvers are kept per motion graph (at most 256 of each pattern kind, least
-    recently used out), as the same walks come back query after query.
+    both are kept per motion graph (at most 256 programs and the solvers of 256 patterns,
+    least recently used out), as the same walks come back query after query.
 
     Parameters
     ----------
