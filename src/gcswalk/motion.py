@@ -1226,11 +1226,12 @@ class _ReachFilter:
             return np.asarray(goal, dtype=float)[: self.n]
         return self.goal if self.goal_at is None else x[self.goal_at:self.goal_at + self.n]
 
-    def schedule_feasible(self, walk: Sequence[str], dts: Sequence[float], x_start,
+    def schedule_feasible(self, walk: Sequence[str], dts: Sequence[float] | None, x_start,
                           goal=None) -> bool:
         """Whether a whole walk to the target, with visit durations ``dts``, may be feasible.
 
-        Boxes forward from ``x_start`` (as in :meth:`__call__`), then backward from the goal
+        ``dts=None``: the edges' own durations (the forward boxes then come from the prefix
+        memo of :meth:`__call__`).  Boxes forward from ``x_start``, then backward from the goal
         at rest: a knot's velocity is within ``a_max Δt`` of the next one's, and its position
         is the next one's minus ``Δt`` times their mean velocity.  Each knot keeps the
         intersection of both boxes, shrunk to its region or overlap; an empty one, or a start
@@ -1241,12 +1242,19 @@ class _ReachFilter:
         g = self._goal(x, goal)
         if walk[-1] != self.target or g is None or len(walk) < 2:
             return True
-        fwd = [(x[:n], x[:n], x[n:2 * n], x[n:2 * n])]
-        for j in range(len(walk) - 2):  # forward to the last knot before the target
-            state = self._step(walk[j], walk[j + 1], fwd[-1], float(dts[j]))
-            if state is None:
+        walk = tuple(walk)
+        if dts is None:
+            dts = [self.dt[e] for e in itertools.pairwise(walk)]
+            if self._forward(walk[:-1], x) is None:  # fills the memo for every prefix
                 return False
-            fwd.append(state)
+            fwd = [self._forward(walk[: j + 1], x) for j in range(len(walk) - 1)]
+        else:
+            fwd = [(x[:n], x[:n], x[n:2 * n], x[n:2 * n])]
+            for j in range(len(walk) - 2):  # forward to the last knot before the target
+                state = self._step(walk[j], walk[j + 1], fwd[-1], float(dts[j]))
+                if state is None:
+                    return False
+                fwd.append(state)
         # the last piece stops at the goal: |q̇| <= a_max Δt and q = g - q̇ Δt / 2
         dt = float(dts[len(walk) - 2])
         dv = self.amax * dt
@@ -1345,8 +1353,7 @@ class _ReachFilter:
     def __call__(self, walk: Sequence[str], x_start) -> bool:
         walk = tuple(walk)
         if walk[-1] == self.target:  # backward from the goal at rest as well
-            return self.schedule_feasible(walk, [self.dt[e] for e in itertools.pairwise(walk)],
-                                          x_start)
+            return self.schedule_feasible(walk, None, x_start)
         return self._forward(walk, np.asarray(x_start, dtype=float)) is not None
 
 

@@ -380,7 +380,7 @@ class WalkProgram:
 
     Build with :func:`compile_walk`.  :meth:`solve` takes the source point, the optional target
     point and the optional terminal factor ``F`` (``||F [1; y_K]||^2``) and only swaps numbers.
-    Not thread-safe: give each thread its own program.
+    One program may be solved from several threads at once (see :meth:`solve`).
 
     Building stitches together pieces compiled once per edge (:class:`_Step`): variables are
     ``y_0..y_K``, then ``u_1..u_K``, then the norm-cost epigraph variables step by step; rows
