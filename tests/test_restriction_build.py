@@ -9,6 +9,7 @@ the solver sees the same program and the search takes the same decisions.
 import numpy as np
 import pytest
 
+from _walks import random_walk
 from gcswalk import Box, Ellipsoid, GraphOfConvexSets, NormCost, Point, edge_squared_distance
 from gcswalk._conic import ConicBuilder, assemble
 from gcswalk.costs import QuadraticCost
@@ -238,11 +239,7 @@ def test_left_out_rows_are_implied_on_skill_chaining():
     checked = infeasible = dropped = 0
     for k in range(80):
         inst = insts[k % len(insts)]
-        walk = [inst.source_vertex()]
-        for _ in range(int(rng.integers(1, 9))):
-            nxt = [v for v in g.successors(walk[-1]) if v != skill_chaining.TARGET]
-            walk.append(nxt[rng.integers(len(nxt))])
-        walk = tuple(walk)
+        walk = random_walk(g, inst.source_vertex(), rng, 9, skill_chaining.TARGET)
         x0 = inst.initial_state()
         edges = g.walk_edges(walk)
         prog = WalkProgram(g, walk, edges, target_point=False)
@@ -276,11 +273,7 @@ def test_substituted_copies_give_the_same_program_optimum():
     checked = merged = 0
     for k in range(40):
         inst = insts[k % len(insts)]
-        walk = [inst.source_vertex()]
-        for _ in range(int(rng.integers(1, 8))):
-            nxt = [v for v in g.successors(walk[-1]) if v != skill_chaining.TARGET]
-            walk.append(nxt[rng.integers(len(nxt))])
-        walk = tuple(walk)
+        walk = random_walk(g, inst.source_vertex(), rng, 8, skill_chaining.TARGET)
         edges = g.walk_edges(walk)
         x0 = inst.initial_state()
         n = g.vertex(walk[-1]).dim

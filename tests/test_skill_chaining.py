@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from _walks import random_walk
 from gcswalk import Status
 from gcswalk.problems import skill_chaining as sc
 
@@ -373,10 +374,7 @@ def test_target_filter_rejects_only_infeasible_walks(gcs):
     rejected = infeasible = 0
     for k in range(150):
         inst = insts[k % len(insts)]
-        walk = [inst.source_vertex()]
-        for _ in range(int(rng.integers(1, 10))):
-            nxt = [v for v in gcs.successors(walk[-1]) if v != sc.TARGET]
-            walk.append(nxt[rng.integers(len(nxt))])
+        walk = random_walk(gcs, inst.source_vertex(), rng, 10, sc.TARGET)
         if sc.TARGET not in gcs.successors(walk[-1]):
             continue
         walk = (*walk, sc.TARGET)
