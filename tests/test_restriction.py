@@ -236,3 +236,31 @@ def test_solver_pool_forgets_the_least_recently_used_patterns():
     assert pool.take("a") == 1  # "a" is now the most recent key (with no free solver)
     pool.give("c", 3)  # evicts "b"
     assert pool.take("b") is None and pool.take("c") == 3 and pool.take("a") is None
+
+
+def test_a_kept_solver_takes_other_tolerances_in_place():
+    from gcswalk._conic import CANDIDATE_SETTINGS, FINAL_SETTINGS, SolverSettings
+    from gcswalk.problems.arm_planar import Q_SOURCE, maze_graph
+    from gcswalk.restriction import compile_walk
+
+    mg = maze_graph()
+    walk = ("A",) * 7 + ("B",) * 2 + ("S",) * 3 + ("F",) * 2 + ("target",)
+    xs = mg.source_state(Q_SOURCE)
+    prog, _ = compile_walk(mg.gcs, walk, target_point=False, cache={})
+    loose = prog.solve(xs, settings=CANDIDATE_SETTINGS)  # builds and keeps the solver
+    kept = prog.conic._solver
+    assert loose.status == "solved"
+    fresh, _ = compile_walk(mg.gcs, walk, target_point=False, cache={})
+    for settings in (FINAL_SETTINGS, CANDIDATE_SETTINGS, FINAL_SETTINGS):
+        sol = prog.solve(xs, settings=settings)
+        ref = fresh.solve(xs, settings=settings)
+        fresh.conic._solver = None  # a new solver every time for the reference
+        assert prog.conic._solver is kept and prog.conic._settings is settings
+        assert sol.status == ref.status == "solved"
+        assert sol.iterations == ref.iterations
+        assert sol.objective == pytest.approx(ref.objective, abs=1e-9)
+    # the thread count cannot change in a Clarabel solver: a new one is built instead
+    other = SolverSettings(max_threads=2)
+    sol = prog.solve(xs, settings=other)
+    assert sol.status == "solved" and prog.conic._solver is kept
+    assert prog.conic._settings is FINAL_SETTINGS

@@ -359,3 +359,37 @@ def test_lazy_greedy_with_a_candidate_bound_pops_the_same_nodes():
     b = shortest_walk(mg.gcs, "A", xs, mg.target, qt, cost_to_go=ctg,
                       options=search_options(mg, candidate_bound=reach_bound(mg), **stuck))
     assert a.status == b.status == "infeasible" and a.num_solves == b.num_solves
+
+
+def test_screened_post_processing_ends_with_an_exact_re_solve(ex1):
+    from gcswalk import solve_restriction
+
+    g, ctg = ex1
+    exact = shortest_walk(g, "s", X_SOURCE, "t", X_TARGET, cost_to_go=ctg,
+                          options=SearchOptions(screen_postprocess=False))
+    ref = solve_restriction(g, exact.walk, X_SOURCE, X_TARGET)
+    assert exact.cost == pytest.approx(ref.cost, abs=1e-9)
+    seen = []
+
+    def keep(gcs, r):  # a hook that keeps the walk: the exact re-solve comes after it
+        seen.append(r)
+        return r
+
+    def redo(gcs, r):  # a hook that solves a walk itself: taken as it is
+        out = solve_restriction(gcs, r.walk, X_SOURCE, X_TARGET)
+        seen.append(out)
+        return out
+
+    for hook in (None, keep, redo):
+        r = shortest_walk(g, "s", X_SOURCE, "t", X_TARGET, cost_to_go=ctg,
+                          options=SearchOptions(postprocess_hook=hook))
+        assert r.walk == exact.walk and verify_walk(g, r).ok
+        assert r.cost == pytest.approx(ref.cost, abs=1e-9)
+        assert all(np.allclose(a, b, atol=1e-6) for a, b in zip(r.trajectory, ref.trajectory))
+        if hook is not None:
+            assert "hook applied" in r.message
+    # the hooks got the screened solution (candidate tolerances), not the exact one
+    assert seen[0].cost == pytest.approx(ref.cost, abs=1e-4) and seen[0].cost != ref.cost
+    r = shortest_walk(g, "s", X_SOURCE, "t", X_TARGET, cost_to_go=ctg,
+                      options=SearchOptions(postprocess_hook=redo))
+    assert r.trajectory[1] is seen[-1].trajectory[1]  # the hook's own solution, no re-solve

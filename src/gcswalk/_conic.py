@@ -584,30 +584,39 @@ class ConicProgram:
             time), and return it to the pool; the program keeps no solver.  For many programs
             that differ only in their coefficients, e.g. the schedules of a re-timing.
 
-        The first solve keeps its Clarabel solver; later solves with the same settings update
-        its data in place instead of rebuilding it (when Clarabel allows it and no other thread
-        is using it).  ``solve_time`` is the wall time of Clarabel's ``solve`` call itself
-        (Clarabel's own counter accumulates across updates).
+        The first solve keeps its Clarabel solver; later solves update its data (and its
+        tolerances, for other settings with the same thread count) in place instead of
+        rebuilding it (when Clarabel allows it and no other thread is using it).
+        ``solve_time`` is the wall time of Clarabel's ``solve`` call itself (Clarabel's own
+        counter accumulates across updates).
         """
         b = self.b if b is None else b
         if pool is not None:
             return self._solve_pooled(settings, pool, b, q, P_values)
         t0 = time.perf_counter()
-        if self._solver is not None and self._settings is settings and self._lock.acquire(False):
-            solver = self._solver
+        if self._solver is not None and self._lock.acquire(False):
             try:
-                if P_values is not None:
-                    solver.update(b=b, q=self.q if q is None else q, P=P_values)
-                elif q is not None:
-                    solver.update(b=b, q=q)
-                else:
-                    solver.update(b=b)
-                t1 = time.perf_counter()
-                sol = solver.solve()
-                t2 = time.perf_counter()
+                solver, kept = self._solver, self._settings
+                kw = {"b": b}
+                if kept is not settings and kept != settings:
+                    if kept.max_threads != settings.max_threads:  # immutable in a solver
+                        solver = None
+                    else:
+                        kw["settings"] = settings.to_clarabel()
+                        self._settings = settings
+                if solver is not None:
+                    if P_values is not None:
+                        kw["q"], kw["P"] = self.q if q is None else q, P_values
+                    elif q is not None:
+                        kw["q"] = q
+                    solver.update(**kw)
+                    t1 = time.perf_counter()
+                    sol = solver.solve()
+                    t2 = time.perf_counter()
             finally:
                 self._lock.release()
-            return self._solution(sol, t0, t1, t2)
+            if solver is not None:
+                return self._solution(sol, t0, t1, t2)
         cs = settings.to_clarabel()
         q = self.q if q is None else q
         if P_values is None:

@@ -1,14 +1,19 @@
 """Post-processing of a found walk (method.md §7).
 
-1. Full re-solve of the restriction on the whole vertex sequence from the source, with the final
-   tolerances (fallback: double the last non-target vertex if it has a self-loop, else keep the
-   search trajectory flagged ``reoptimized=False``).
+1. Full re-solve of the restriction on the whole vertex sequence from the source (fallback:
+   double the last non-target vertex if it has a self-loop, else keep the search trajectory
+   flagged ``reoptimized=False``).
 2. Run-length shortening: runs of at least ``min_run_length`` identical consecutive vertices are
    tried at every shorter length, one run at a time, keeping the cheapest feasible.
 3. General cycle elimination: for every pair ``i < j`` with ``v_i = v_j`` the walk without
    positions ``i+1..j`` is a candidate; all candidates of a pass are solved as one batch and the
    best improving one is accepted, until no improvement or ``max_cycle_passes`` passes.
 4. The user's hook (e.g. re-timing) runs last.
+5. With ``screen_postprocess`` (the default), steps 1-3 solve with the candidate tolerances and
+   only the chosen walk is re-solved with the final ones (if that fails, the walk accepted
+   before it, and so on back to the search's walk); otherwise every solve uses the final ones.
+   The hook gets the screened solution: a hook that returns a new trajectory (a re-timed one)
+   has solved it itself, so the exact re-solve is only made when it keeps the one it got.
 
 The current walk is always kept as a candidate, so post-processing never worsens the cost.
 """
@@ -31,10 +36,11 @@ def _improves(new: float, old: float) -> bool:
     return new < old - 1e-6 * (1.0 + abs(old))
 
 
-def _solve_batch(planner: WalkPlanner, run: _Run, walks, x_source) -> list[WalkResult | None]:
-    """Solve ``walks`` from the source; ``None`` for infeasible ones (also for those the
-    options' candidate filter proves infeasible, which are not solved)."""
-    s = planner.options.final_settings
+def _solve_batch(planner: WalkPlanner, run: _Run, walks, x_source,
+                 settings) -> list[WalkResult | None]:
+    """Solve ``walks`` from the source with ``settings``; ``None`` for infeasible ones (also for
+    those the options' candidate filter proves infeasible, which are not solved)."""
+    s = settings
     keep = planner.options.candidate_filter
     ok = [keep is None or keep(w, x_source) for w in walks]
     solved = iter(run.batch([(w, x_source, None, s) for w, k in zip(walks, ok) if k], post=True))
@@ -93,37 +99,41 @@ def postprocess(planner: WalkPlanner, run: _Run, node: _Node, x_source) -> WalkR
     """Re-solve, shorten and de-cycle the walk of ``node``; never worse than the re-solve."""
     opts = planner.options
     gcs = planner.gcs
+    final = opts.final_settings
+    screen = opts.candidate_settings if opts.screen_postprocess else final
     walk = tuple(node.walk)
-    (best,) = _solve_batch(planner, run, [walk], x_source)
+    (best,) = _solve_batch(planner, run, [walk], x_source, screen)
     notes = []
     if best is None:
         prev = walk[-2]
         if len(walk) >= 3 and gcs.has_edge(prev, prev):
             doubled = (*walk[:-1], prev, walk[-1])
-            (best,) = _solve_batch(planner, run, [doubled], x_source)
+            (best,) = _solve_batch(planner, run, [doubled], x_source, screen)
             if best is not None:
                 notes.append(f"final re-solve needed {prev!r} doubled")
         if best is None:
             res = planner._search_result(node)
             return res.replace(message="final re-solve failed; search trajectory returned")
+    accepted = [best.walk]  # every walk accepted so far, the current one last
     if opts.run_shortening:
         changed = True
         while changed:
             changed = False
             for group in run_length_candidates(best.walk, opts.min_run_length):
                 group = [w for w in group if planner.allowed(w)]
-                results = _solve_batch(planner, run, group, x_source)
+                results = _solve_batch(planner, run, group, x_source, screen)
                 for r in results:
                     if r is not None and _improves(r.cost, best.cost):
                         best, changed = r, True
                 if changed:
+                    accepted.append(best.walk)
                     notes.append("run shortened")
                     break
     if opts.cycle_elimination:
         for _ in range(opts.max_cycle_passes):
             cands = [w for w in cycle_candidates(best.walk, opts.max_cycle_candidates)
                      if planner.allowed(w)]
-            results = _solve_batch(planner, run, cands, x_source)
+            results = _solve_batch(planner, run, cands, x_source, screen)
             improved = None
             for r in results:
                 if r is not None and _improves(r.cost, (improved or best).cost):
@@ -132,12 +142,34 @@ def postprocess(planner: WalkPlanner, run: _Run, node: _Node, x_source) -> WalkR
                 break
             notes.append(f"cycle removed ({len(best.walk)} -> {len(improved.walk)} vertices)")
             best = improved
+            accepted.append(best.walk)
+    hooked = None
     if opts.postprocess_hook is not None:
         hooked = opts.postprocess_hook(gcs, best.replace(x_target=run.x_target))
         if hooked is not None and hooked.success:
             run.solves += hooked.num_solves
             run.post_solves += hooked.num_solves
             run.solver_s += hooked.timings.solver_s
-            best = hooked
-            notes.append("post-processing hook applied")
+        else:
+            hooked = None
+    if screen is not final and (hooked is None or hooked.trajectory is best.trajectory):
+        # the walk is kept as screened: re-solve it (or an earlier accepted one) exactly
+        for w in reversed(accepted):
+            (res,) = _solve_batch(planner, run, [w], x_source, final)
+            if res is not None:
+                break
+        else:
+            res = planner._search_result(node)
+            return res.replace(message="final re-solve failed; search trajectory returned")
+        if w != best.walk:
+            notes.append("final re-solve of the chosen walk failed; an earlier one kept")
+            hooked = None
+        elif hooked is not None:  # the hook kept the walk: its record with the exact solution
+            hooked = hooked.replace(status=res.status, trajectory=res.trajectory,
+                                    edge_values=res.edge_values, step_costs=res.step_costs,
+                                    cost=res.cost)
+        best = res
+    if hooked is not None:
+        best = hooked
+        notes.append("post-processing hook applied")
     return best.replace(message="; ".join(notes))

@@ -89,6 +89,11 @@ class SearchOptions:
         Runs of at least this many repeats are shortened.
     max_cycle_candidates, max_cycle_passes : int
         Limits of cycle elimination.
+    screen_postprocess : bool
+        Post-processing compares walks solved with ``candidate_settings`` and re-solves only
+        the chosen one with ``final_settings`` (default); ``False`` solves every
+        post-processing program with ``final_settings``.  The choice can differ only between
+        walks whose costs agree to the candidate tolerances.
     postprocess_hook : callable, optional
         ``hook(gcs, result) -> WalkResult | None`` run last; a successful returned result
         replaces the walk (e.g. re-timing).
@@ -141,6 +146,7 @@ class SearchOptions:
     cycle_elimination: bool = True
     max_cycle_candidates: int = 500
     max_cycle_passes: int = 10
+    screen_postprocess: bool = True
     postprocess_hook: Callable | None = field(default=None, compare=False)
     candidate_filter: Callable | None = field(default=None, compare=False)
     candidate_bound: Callable | None = field(default=None, compare=False)
