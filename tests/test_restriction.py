@@ -201,7 +201,7 @@ def test_program_cache_is_bounded_lru():
 
 
 def test_solver_pool_shares_one_solver_across_coefficient_changes():
-    from gcswalk._conic import FINAL_SETTINGS, SolverPool
+    from gcswalk._conic import CANDIDATE_SETTINGS, FINAL_SETTINGS, SolverPool
     from gcswalk.problems.arm_planar import Q_SOURCE, maze_graph
 
     mg = maze_graph()
@@ -222,9 +222,18 @@ def test_solver_pool_shares_one_solver_across_coefficient_changes():
                        for a, b in zip(shared.trajectory, alone.trajectory))
         outcomes.append(alone.success)
     assert any(outcomes) and not all(outcomes)
-    # one pattern and one setting: a single solver went round
+    # one pattern: a single solver went round, with the settings of its last solve
     assert [len(v) for v in pool._free.values()] == [1]
-    assert next(iter(pool._free))[1] is FINAL_SETTINGS
+    assert next(iter(pool._free.values()))[0][1] is FINAL_SETTINGS
+    # other tolerances: the same solver, updated in place, as good as a new one
+    edges = [mg.edge_with_dt(u, v, 0.25) for u, v in zip(walk[:-1], walk[1:])]
+    loose = solve_restriction(mg.gcs, walk, xs, edges=edges, cache={}, pool=pool,
+                              settings=CANDIDATE_SETTINGS)
+    alone = solve_restriction(mg.gcs, walk, xs, edges=edges, cache={},
+                              settings=CANDIDATE_SETTINGS)
+    assert loose.cost == pytest.approx(alone.cost, abs=1e-9)
+    assert [len(v) for v in pool._free.values()] == [1]
+    assert next(iter(pool._free.values()))[0][1] is CANDIDATE_SETTINGS
 
 
 def test_solver_pool_forgets_the_least_recently_used_patterns():

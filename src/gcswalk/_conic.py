@@ -474,13 +474,13 @@ def _csc(rows: np.ndarray, cols: np.ndarray, vals: np.ndarray, shape) -> sp.csc_
 
 
 class SolverPool:
-    """Clarabel solvers kept by sparsity pattern and settings, lent to programs that share them.
+    """Clarabel solvers kept by sparsity pattern, lent to programs that share them.
 
     Programs that differ only in their coefficients (the same walk with re-timed dynamics, say)
     have the same pattern; solving them through one pool builds one Clarabel solver per pattern
-    and settings and updates its data in place for every other program, instead of building a
-    solver per program.  Thread-safe: a lent solver is out of the pool until it is returned.
-    Solvers of at most ``maxsize`` patterns (with their settings) are kept.
+    and updates its data (and tolerances) in place for every other program, instead of building
+    a solver per program.  Thread-safe: a lent solver is out of the pool until it is returned.
+    Solvers of at most ``maxsize`` patterns are kept.
     """
 
     def __init__(self, maxsize: int = 256) -> None:
@@ -489,7 +489,8 @@ class SolverPool:
         self._lock = threading.Lock()
 
     def take(self, key):
-        """A free solver for ``key`` (removed from the pool), or ``None``."""
+        """A free entry for ``key`` (removed from the pool), or ``None``; programs keep a
+        Clarabel solver with its :class:`SolverSettings` under their pattern."""
         with self._lock:
             free = self._free.get(key)
             if not free:
@@ -498,8 +499,8 @@ class SolverPool:
             return free.pop()
 
     def give(self, key, solver) -> None:
-        """Return ``solver`` to the pool under ``key`` (the least recently used patterns
-        beyond ``maxsize`` are forgotten)."""
+        """Return an entry to the pool under ``key`` (the least recently used keys beyond
+        ``maxsize`` are forgotten)."""
         with self._lock:
             self._free.setdefault(key, []).append(solver)
             self._free.move_to_end(key)
@@ -545,17 +546,22 @@ class ConicProgram:
 
     def _solve_pooled(self, settings: SolverSettings, pool: SolverPool, b, q,
                       P_values) -> ConicSolution:
-        """Solve with a pooled Clarabel solver of the same pattern, its data updated in place."""
+        """Solve with a pooled Clarabel solver of the same pattern, its data (and tolerances)
+        updated in place."""
         t0 = time.perf_counter()
-        key = (self.pattern_key(), settings)
+        key = (self.pattern_key(), settings.max_threads)  # the thread count is immutable
         q = self.q if q is None else q
         P_data = self.P.data
         if P_values is not None:
             P_data = P_data.copy()
             P_data[P_values[0]] = P_values[1]
-        solver = pool.take(key)
-        if solver is not None:
-            solver.update(P=P_data, q=q, A=self.A.data, b=b)
+        lent = pool.take(key)
+        if lent is not None:
+            solver, kept = lent
+            if kept is settings or kept == settings:
+                solver.update(P=P_data, q=q, A=self.A.data, b=b)
+            else:
+                solver.update(P=P_data, q=q, A=self.A.data, b=b, settings=settings.to_clarabel())
         else:
             P = self.P if P_values is None else sp.csc_matrix(
                 (P_data, self.P.indices, self.P.indptr), shape=self.P.shape)
@@ -564,7 +570,7 @@ class ConicProgram:
         sol = solver.solve()
         t2 = time.perf_counter()
         if solver.is_data_update_allowed():
-            pool.give(key, solver)
+            pool.give(key, (solver, settings))
         return self._solution(sol, t0, t1, t2)
 
     def solve(self, settings: SolverSettings, *, b=None, q=None, P_values=None,
@@ -580,8 +586,9 @@ class ConicProgram:
             Values of some entries of ``P.data`` for this solve (same sparsity).
         pool : SolverPool, optional
             Solve with a Clarabel solver of ``pool`` built for a program of the same sparsity
-            pattern and settings, its data replaced by this program's (a new solver the first
-            time), and return it to the pool; the program keeps no solver.  For many programs
+            pattern (and thread count), its data and tolerances replaced by this program's (a
+            new solver the first time), and return it to the pool; the program keeps no
+            solver.  For many programs
             that differ only in their coefficients, e.g. the schedules of a re-timing.
 
         The first solve keeps its Clarabel solver; later solves update its data (and its
