@@ -11,6 +11,7 @@ Examples
 --------
     python benchmarks/bench_iiwa.py --trials 10 --cache iiwa_ctg.npz
     python benchmarks/bench_iiwa.py --cache iiwa_ctg.npz --spp-trials 99 --json out.json
+    python benchmarks/bench_iiwa.py --cache iiwa_ctg.npz --every 3 --oracle 33   # duration gap
 """
 
 from __future__ import annotations
@@ -85,6 +86,32 @@ def run_swp(queries, ctg, options, motion, *, verbose: bool = False) -> list[dic
     return out
 
 
+def oracle_gap(queries, recs, motion, *, verbose: bool = False) -> dict[str, Any]:
+    """The shortest re-timed duration of each query by enumeration, against the search's.
+
+    :func:`gcswalk.baselines.min_duration.min_duration_walk` over every simple region path of
+    at most 7 regions; the walk search may also revisit a region, so it can be shorter.
+    """
+    from gcswalk.baselines.min_duration import min_duration_walk
+
+    rows = []
+    for k, (q, rec) in enumerate(zip(queries, recs)):
+        r = min_duration_walk(motion, q.start, q.x_source(motion), q.x_target(motion))
+        best = r.per_path[0][2] if r.per_path else None
+        rows.append({"query": q.name, "search": rec.get("duration"), "shortest": r.duration,
+                     "path": best, "solves": r.num_solves, "wall_s": r.wall_s})
+        if verbose:
+            print(f"  [oracle {k + 1}/{len(queries)}] {q.name} search={rec.get('duration')} "
+                  f"shortest={r.duration:.3f} ({r.wall_s:.1f} s)", file=sys.stderr, flush=True)
+    ok = [r for r in rows if r["search"] is not None and math.isfinite(r["shortest"])]
+    diff = [r["search"] - r["shortest"] for r in ok]
+    return {"queries": len(ok),
+            "shortest_median": float(np.median([r["shortest"] for r in ok])) if ok else math.nan,
+            "search_median": float(np.median([r["search"] for r in ok])) if ok else math.nan,
+            "longer": sum(d > 1e-9 for d in diff), "shorter": sum(d < -1e-9 for d in diff),
+            "excess_max": max([0.0, *diff]), "rows": rows}
+
+
 def spp_available() -> bool:
     """True when the Drake SPP + TOPP baseline can run."""
     try:
@@ -147,6 +174,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--time-limit", type=float, default=300.0, help="per query (s)")
     ap.add_argument("--spp-trials", type=int, default=0, help="SPP + TOPP queries (0 to skip)")
     ap.add_argument("--spp-time-limit", type=float, default=60.0)
+    ap.add_argument("--oracle", type=int, default=0,
+                    help="also find the shortest re-timed duration of this many queries by "
+                         "enumerating region paths (gcswalk.baselines.min_duration; slow)")
     ap.add_argument("--json", default=None, help="write all records and summaries here")
     ap.add_argument("-v", "--verbose", action="store_true")
     args = ap.parse_args(argv)
@@ -182,6 +212,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                                time_limit=args.time_limit)
     recs = run_swp(queries, ctg, opts, mg, verbose=args.verbose)
     report["runs"][f"swp_k{args.lookahead}"] = {"summary": summarize(recs), "trials": recs}
+    if args.oracle:
+        report["oracle"] = oracle_gap(queries[: args.oracle], recs, mg, verbose=args.verbose)
     if args.spp_trials:
         if spp_available():
             srecs = []
@@ -219,6 +251,13 @@ def main(argv: Sequence[str] | None = None) -> int:
               f"{_fmt(sm.get('num_solves'), 0):>12}")
     print("paper: SWP 0.45 (0.54) s, 2.62 (2.87) s, 100%; SPP+TOPP 0.66 (0.88) s, "
           "2.64 (2.83) s, 100% (simulated parallel solver time)")
+    if args.oracle:
+        o = report["oracle"]
+        print(f"enumeration over region paths, {o['queries']} queries: shortest duration "
+              f"median {o['shortest_median']:.3f} s against the search's "
+              f"{o['search_median']:.3f} s; the search is longer on {o['longer']} "
+              f"(by {o['excess_max']:.3f} s at most), shorter on {o['shorter']} (a region "
+              f"revisited)")
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(report, fh, indent=1)
