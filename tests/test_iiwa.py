@@ -153,6 +153,17 @@ def test_fixed_walk_knots_limits_and_retiming():
                 edges = [mg.edge_with_dt(u, v, t) for u, v, t in zip(WALK[:-1], WALK[1:], dts)]
                 assert not solve_restriction(mg.gcs, WALK, xs, edges=edges).success, S
     assert rejected >= 5
+    # the reachable boxes as bounds leave out about half the region rows: the same solution
+    from gcswalk.motion import _knot_bounds
+    from gcswalk.restriction import compile_walk
+
+    kb = _knot_bounds([keep.schedule_boxes(WALK, None, xs)], xs.size, 7)
+    bounded = solve_restriction(mg.gcs, WALK, xs, q.x_target(mg), knot_bounds=kb)
+    assert bounded.success and verify_walk(mg.gcs, bounded, x_source=xs).ok
+    assert bounded.cost == pytest.approx(res.cost, abs=1e-8)
+    assert all(np.allclose(a, b, atol=1e-5) for a, b in zip(bounded.trajectory, res.trajectory))
+    prog, _ = compile_walk(mg.gcs, WALK, target_point=q.x_target(mg) is not None)
+    assert prog.conic.bounded(*prog._column_bounds(kb)).num_rows < 0.7 * prog.conic.num_rows
 
 
 def test_control_point_containment_fixed_walk():

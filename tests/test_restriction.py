@@ -1,3 +1,5 @@
+import itertools
+
 import numpy as np
 import pytest
 
@@ -226,7 +228,7 @@ def test_solver_pool_shares_one_solver_across_coefficient_changes():
     assert [len(v) for v in pool._free.values()] == [1]
     assert next(iter(pool._free.values()))[0][1] is FINAL_SETTINGS
     # other tolerances: the same solver, updated in place, as good as a new one
-    edges = [mg.edge_with_dt(u, v, 0.25) for u, v in zip(walk[:-1], walk[1:])]
+    edges = [mg.edge_with_dt(u, v, 0.25) for u, v in itertools.pairwise(walk)]
     loose = solve_restriction(mg.gcs, walk, xs, edges=edges, cache={}, pool=pool,
                               settings=CANDIDATE_SETTINGS)
     alone = solve_restriction(mg.gcs, walk, xs, edges=edges, cache={},
@@ -273,3 +275,51 @@ def test_a_kept_solver_takes_other_tolerances_in_place():
     sol = prog.solve(xs, settings=other)
     assert sol.status == "solved" and prog.conic._solver is kept
     assert prog.conic._settings is FINAL_SETTINGS
+
+
+def test_bounded_program_leaves_out_implied_rows_and_keeps_the_optimum():
+    from gcswalk._conic import FINAL_SETTINGS, ConicBuilder
+
+    # min x^2 - 3x + y^2 + y over x + y <= 10, x - y <= 1, 2x <= 9, x, y >= -5
+    b = ConicBuilder()
+    v = b.add_variables(2)
+    b.add_equalities(v[:1], np.array([[0.0]]), np.array([0.0]))  # a zero row: kept
+    b.add_inequalities(v, np.array([[1.0, 1.0], [1.0, -1.0], [2.0, 0.0], [-1.0, 0.0],
+                                    [0.0, -1.0]]), np.array([10.0, 1.0, 9.0, 5.0, 5.0]))
+    b.add_quadratic(v, np.eye(2), np.array([-3.0, 1.0]))
+    prog = b.build()
+    ref = prog.solve(FINAL_SETTINGS)
+    # valid bounds (every feasible point of the program has them): x in [-5, 4.5], y <= 5.5
+    red = prog.bounded(np.array([-5.0, -np.inf]), np.array([4.5, 5.5]))
+    # x + y <= 10, 2x <= 9 and -x <= 5 are implied (by x <= 4.5, y <= 5.5, x >= -5: three
+    # bound rows); x - y <= 1 and -y <= 5 are not
+    assert red.num_rows == prog.num_rows - 3 + 3
+    sol = red.solve(FINAL_SETTINGS)
+    assert sol.status == ref.status == "solved"
+    np.testing.assert_allclose(sol.x, ref.x, atol=1e-7)
+    assert sol.objective == pytest.approx(ref.objective, abs=1e-8)
+    # bounds that cut: the same as adding them as rows
+    np.testing.assert_allclose(ref.x, [1.0, 0.0], atol=1e-6)  # on x - y = 1
+    cut = prog.bounded(np.array([-np.inf, 1.0]), np.array([np.inf, np.inf])).solve(FINAL_SETTINGS)
+    np.testing.assert_allclose(cut.x, [1.5, 1.0], atol=1e-6)  # on y = 1
+
+
+def test_knot_bounds_from_reachable_boxes_give_the_same_solution():
+    from gcswalk.motion import _knot_bounds, reach_filter
+    from gcswalk.problems.arm_planar import Q_SOURCE, maze_graph
+    from gcswalk.restriction import compile_walk
+
+    mg = maze_graph()  # the target is a fixed point
+    xs = mg.source_state(Q_SOURCE)
+    walk = ("A",) * 7 + ("B",) * 2 + ("S",) * 3 + ("F",) * 2 + ("target",)
+    f = reach_filter(mg)
+    boxes = f.schedule_boxes(walk, None, xs)
+    assert boxes and len(boxes) == len(walk) - 1
+    kb = _knot_bounds([boxes], xs.size, mg.spec.n)
+    ref = solve_restriction(mg.gcs, walk, xs, cache={})
+    bounded = solve_restriction(mg.gcs, walk, xs, cache={}, knot_bounds=kb)
+    assert ref.success and bounded.success and verify_walk(mg.gcs, bounded).ok
+    assert bounded.cost == pytest.approx(ref.cost, abs=1e-7)
+    prog, _ = compile_walk(mg.gcs, walk, target_point=False, cache={})
+    # the maze's regions are boxes: each left-out face is replaced by one tighter bound
+    assert prog.conic.bounded(*prog._column_bounds(kb)).num_rows <= prog.conic.num_rows

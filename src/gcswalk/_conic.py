@@ -544,6 +544,68 @@ class ConicProgram:
             key = self.__dict__["_pattern"] = h.digest()
         return key
 
+    def bounded(self, lo, hi, b=None) -> ConicProgram:
+        """This program with the bounds ``lo <= x <= hi`` as rows and the linear inequality
+        rows they imply left out.
+
+        Parameters
+        ----------
+        lo, hi : numpy.ndarray
+            Bounds per variable (``-inf`` / ``inf`` for none).
+        b : numpy.ndarray, optional
+            Right-hand side to use (default the stored one).
+
+        Returns
+        -------
+        ConicProgram
+            The same optimization problem as this one with the bound rows added: a row
+            ``a x <= b_i`` is left out when ``max a x`` over the box is at most ``b_i``, and
+            only the bounds that the left-out rows need are added as rows.  With
+            bounds that every feasible point satisfies (e.g. proved reachable boxes), the same
+            feasible set and optimum as this program, with fewer rows.  The bound rows follow
+            the kept inequality rows, so ``tags`` of the equality rows stay valid (others are
+            dropped).  Programs with the same pattern, box finiteness and left-out rows have
+            the same pattern.
+        """
+        b = self.b if b is None else b
+        lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+        m0 = sum(c.dim for c in self.cones if isinstance(c, clarabel.ZeroConeT))
+        m1 = sum(c.dim for c in self.cones if isinstance(c, clarabel.NonnegativeConeT))
+        split = self.__dict__.get("_split")
+        if split is None:  # A as CSR, and its positive and negative parts
+            R = self.A.tocsr()
+            split = self.__dict__["_split"] = (R, R.multiply(R > 0).tocsr(),
+                                               R.multiply(R < 0).tocsr())
+        R, Rp, Rn = split
+        with np.errstate(invalid="ignore"):  # inf * 0 cannot occur: stored entries only
+            top = Rp @ np.where(np.isfinite(hi), hi, np.inf) + Rn @ np.where(
+                np.isfinite(lo), lo, -np.inf)
+        keep = np.ones(self.num_rows, dtype=bool)
+        keep[m0:m0 + m1] = ~(top[m0:m0 + m1] <= b[m0:m0 + m1])
+        # only the bounds the left-out rows rely on become rows: upper bounds of their
+        # columns with positive coefficients, lower bounds of those with negative ones
+        out = np.flatnonzero(~keep)
+        up, dn = np.unique(Rp[out].indices), np.unique(Rn[out].indices)
+        n = self.num_variables
+        B = sp.csr_matrix((np.concatenate([np.ones(up.size), -np.ones(dn.size)]),
+                           np.concatenate([up, dn]), np.arange(up.size + dn.size + 1)),
+                          shape=(up.size + dn.size, n))
+        rows = np.flatnonzero(keep)
+        k1 = int(np.searchsorted(rows, m0 + m1))  # kept rows before the cones after nonneg
+        A = sp.vstack([R[rows[:k1]], B, R[rows[k1:]]], format="csc")
+        A.sort_indices()
+        bb = np.concatenate([b[rows[:k1]], hi[up], -lo[dn], b[rows[k1:]]])
+        kept1 = k1 - m0
+        cones = []
+        if m0:
+            cones.append(clarabel.ZeroConeT(m0))
+        if kept1 + B.shape[0]:
+            cones.append(clarabel.NonnegativeConeT(kept1 + B.shape[0]))
+        cones += [c for c in self.cones
+                  if not isinstance(c, (clarabel.ZeroConeT, clarabel.NonnegativeConeT))]
+        tags = {t: r for t, r in self.tags.items() if all(hi_ <= m0 for _, hi_ in r)}
+        return ConicProgram(self.P, self.q, A, bb, cones, self.constant, tags)
+
     def _solve_pooled(self, settings: SolverSettings, pool: SolverPool, b, q,
                       P_values) -> ConicSolution:
         """Solve with a pooled Clarabel solver of the same pattern, its data (and tolerances)

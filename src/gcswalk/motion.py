@@ -1050,8 +1050,9 @@ def retime_walk(
         Threads solving one round's schedules in parallel (Clarabel releases the GIL).
     screen_reach : bool
         Skip, without a solve, the schedules that the reachable boxes of :func:`reach_filter`
-        prove infeasible (forward from the start, backward from the goal at rest); the
-        choice is unchanged (acceleration variant only).
+        prove infeasible (forward from the start, backward from the goal at rest), and solve
+        the others with those boxes as bounds, leaving out the region rows they imply (about
+        half); the choice is unchanged (acceleration variant only).
 
     Returns
     -------
@@ -1089,9 +1090,9 @@ def retime_walk(
     final = settings or FINAL_SETTINGS
     first = (screen_settings or CANDIDATE_SETTINGS) if screen else final
 
-    def solve(edges, how=first):
+    def solve(edges, how=first, bounds=None):
         return solve_restriction(gcs, walk, xs, xt, edges=edges, settings=how, cache=cache,
-                                 pool=solvers)
+                                 pool=solvers, knot_bounds=bounds)
 
     def count(r) -> None:
         nonlocal solver_s, build_s, n_solves
@@ -1110,17 +1111,24 @@ def retime_walk(
             # every subset of k blocks gives the same duration base - k (dt - fine): solve the
             # subsets of the largest size first and stop at the first size with a feasible one
             round_best = None
-            schedules = []
+            schedules, boxes = [], []
             for S in itertools.combinations(range(len(blocks)), k):
                 dts = base.copy()
                 for b in S:
                     dts[blocks[b][0]] = fine
-                if reach is not None and not reach.schedule_feasible(walk, dts, xs, xt):
+                box = reach.schedule_boxes(walk, dts, xs, xt) if reach is not None else ()
+                if box is None:
                     screened += 1  # proved infeasible by the reachable boxes: no solve
                     continue
                 schedules.append([mg.edge_with_dt(walk[i], walk[i + 1], dts[i])
                                   for i in range(len(dts))])
-            results = list(pool.map(solve, schedules)) if pool else [solve(e) for e in schedules]
+                boxes.append(box)
+            # the round's knots lie in the union of its schedules' boxes: bounds that leave
+            # out the region rows they imply, the same for every schedule (one pattern)
+            kb = _knot_bounds(boxes, len(xs), mg.spec.n) if screen_reach else None
+            results = (list(pool.map(solve, schedules, [first] * len(schedules),
+                                     [kb] * len(schedules))) if pool
+                       else [solve(e, first, kb) for e in schedules])
             for r in results:
                 count(r)
             round_times.append(max(times[-len(schedules):]) if schedules else 0.0)
@@ -1129,7 +1137,7 @@ def retime_walk(
             for _, i in ranked:
                 r = results[i]
                 if first is not final:  # confirm the screened choice at the final tolerances
-                    r = solve(schedules[i], final)
+                    r = solve(schedules[i], final, kb)
                     count(r)
                     round_times[-1] += r.timings.solver_s
                 if r.success:
@@ -1173,6 +1181,22 @@ def retime_walk(
         lower_bound_certified=result.lower_bound_certified, gap=gap,
         x_target=result.x_target if result.x_target is not None else best.x_target, message=msg,
     )
+
+
+def _knot_bounds(boxes, dim: int, n: int, margin: float = 1e-6):
+    """Per-point bounds ``(lo, hi)`` of a walk's program from the knot boxes of
+    :meth:`_ReachFilter.schedule_boxes` of several schedules: their union, widened by
+    ``margin``, on ``(q, q̇)`` of the knots between the source and the target (``None`` for
+    those two and without boxes)."""
+    if not boxes or any(len(b) == 0 for b in boxes):
+        return None
+    rest = np.full(dim - 2 * n, np.inf)
+    out = [None]
+    for j in range(1, len(boxes[0])):
+        lo = np.min([np.concatenate([b[j][0], b[j][2]]) for b in boxes], axis=0) - margin
+        hi = np.max([np.concatenate([b[j][1], b[j][3]]) for b in boxes], axis=0) + margin
+        out.append((np.concatenate([lo, -rest]), np.concatenate([hi, rest])))
+    return [*out, None]
 
 
 class _ReachFilter:
@@ -1237,23 +1261,31 @@ class _ReachFilter:
         intersection of both boxes, shrunk to its region or overlap; an empty one, or a start
         outside the backward box, proves the schedule infeasible.
         """
+        return self.schedule_boxes(walk, dts, x_start, goal) is not None
+
+    def schedule_boxes(self, walk: Sequence[str], dts: Sequence[float] | None, x_start,
+                       goal=None):
+        """The boxes ``(ql, qh, vl, vh)`` of the knots ``0 .. len(walk) - 2`` of a walk to the
+        target (see :meth:`schedule_feasible`): every feasible trajectory of the schedule has
+        its knots in them.  ``None`` when the schedule is proved infeasible; ``()`` when there
+        is nothing to bound (no goal, or not a walk to the target)."""
         n, tol = self.n, self.tol
         x = np.asarray(x_start, dtype=float)
         g = self._goal(x, goal)
         if walk[-1] != self.target or g is None or len(walk) < 2:
-            return True
+            return ()
         walk = tuple(walk)
         if dts is None:
             dts = [self.dt[e] for e in itertools.pairwise(walk)]
             if self._forward(walk[:-1], x) is None:  # fills the memo for every prefix
-                return False
+                return None
             fwd = [self._forward(walk[: j + 1], x) for j in range(len(walk) - 1)]
         else:
             fwd = [(x[:n], x[:n], x[n:2 * n], x[n:2 * n])]
             for j in range(len(walk) - 2):  # forward to the last knot before the target
                 state = self._step(walk[j], walk[j + 1], fwd[-1], float(dts[j]))
                 if state is None:
-                    return False
+                    return None
                 fwd.append(state)
         # the last piece stops at the goal: |q̇| <= a_max Δt and q = g - q̇ Δt / 2
         dt = float(dts[len(walk) - 2])
@@ -1262,7 +1294,8 @@ class _ReachFilter:
         vl, vh = np.maximum(vl, -dv), np.minimum(vh, dv)
         ql, qh = np.maximum(ql, g - 0.5 * dt * vh), np.minimum(qh, g - 0.5 * dt * vl)
         if np.any(vl > vh + tol) or np.any(ql > qh + tol):
-            return False
+            return None
+        boxes = [(ql, qh, vl, vh)]
         for j in range(len(walk) - 3, -1, -1):  # knot j from knot j + 1
             dt = float(dts[j])
             dv = self.amax * dt
@@ -1272,14 +1305,15 @@ class _ReachFilter:
             pql = np.maximum(ql - 0.5 * dt * (pvh + vh), fl)
             pqh = np.minimum(qh - 0.5 * dt * (pvl + vl), fh)
             if np.any(pvl > pvh + tol) or np.any(pql > pqh + tol):
-                return False
+                return None
             if j > 0:
                 box = self._tighten((walk[j - 1], walk[j]), pql, pqh)
                 if box is None:
-                    return False
+                    return None
                 pql, pqh = box
             ql, qh, vl, vh = pql, pqh, pvl, pvh
-        return True
+            boxes.append((ql, qh, vl, vh))
+        return boxes[::-1]
 
     def _step(self, u: str, v: str, state, dt: float | None = None):
         """Boxes ``(ql, qh, vl, vh)`` of the end knot of visit ``u -> v`` (None: empty)."""

@@ -510,13 +510,18 @@ class WalkProgram:
         F: np.ndarray | None = None,
         settings: SolverSettings = FINAL_SETTINGS,
         pool: SolverPool | None = None,
+        knot_bounds=None,
     ) -> ConicSolution:
         """Solve from ``x_source`` (to ``x_target``), with terminal factor ``F`` if compiled so.
 
         The compiled data is not modified (but for the terminal factor's placeholder entries
         of ``P``, which every solve sets), so one program may be solved from several threads.
         With ``pool`` the Clarabel solver comes from that :class:`~gcswalk.SolverPool`
-        (shared by programs of the same sparsity pattern).
+        (shared by programs of the same sparsity pattern).  ``knot_bounds``: per point
+        ``y_0..y_K`` a pair ``(lo, hi)`` of bounds on its coordinates (``±inf`` for none) or
+        ``None``; they become rows of the program and the linear rows they imply are left
+        out (:meth:`ConicProgram.bounded`).  Bounds that every feasible point satisfies
+        (e.g. proved reachable boxes) leave the solution unchanged; the program is smaller.
         """
         c = self.conic
         b = c.b.copy()
@@ -526,6 +531,9 @@ class WalkProgram:
             if x_target is None:
                 raise GCSModelError("this program was compiled for a target point")
             b[self._tgt_rows] = x_target
+        if knot_bounds is not None:
+            c = c.bounded(*self._column_bounds(knot_bounds), b)
+            b = c.b
         if not self.terminal_rows:
             return c.solve(settings, b=b, pool=pool)
         if F is None or F.shape != (self.terminal_rows, 1 + self.nK):
@@ -542,6 +550,19 @@ class WalkProgram:
         sol = c.solve(settings, b=b, q=q,
                       P_values=(self._J_pos, self._J_base + 2.0 * G[ia, ib]), pool=pool)
         return sol._replace(objective=sol.objective + float(F0 @ F0))
+
+    def _column_bounds(self, knot_bounds) -> tuple[np.ndarray, np.ndarray]:
+        """Per-variable bounds from per-point bounds (a column shared by points: the tightest)."""
+        n = self.conic.num_variables
+        lo, hi = np.full(n, -np.inf), np.full(n, np.inf)
+        if len(knot_bounds) != len(self.iy):
+            raise GCSModelError(f"knot_bounds: {len(knot_bounds)} entries for "
+                                f"{len(self.iy)} points")
+        for cols, kb in zip(self.iy, knot_bounds):
+            if kb is not None:
+                np.maximum.at(lo, cols, np.asarray(kb[0], dtype=float))
+                np.minimum.at(hi, cols, np.asarray(kb[1], dtype=float))
+        return lo, hi
 
     def unpack(self, x: np.ndarray) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
         """Split a solution vector into points ``y_0..y_K`` and edge values ``u_1..u_K``."""
@@ -741,6 +762,7 @@ def solve_restriction(
     settings: SolverSettings = FINAL_SETTINGS,
     cache: dict | None = None,
     pool: SolverPool | None = None,
+    knot_bounds=None,
 ) -> WalkResult:
     """Solve the convex program along a fixed walk.
 
@@ -765,6 +787,10 @@ def solve_restriction(
     pool : SolverPool, optional
         Clarabel solvers shared by programs of the same sparsity pattern (e.g. one walk with
         re-timed edges): a solver is updated in place instead of built for every program.
+    knot_bounds : sequence, optional
+        Per point ``y_0..y_K`` a pair ``(lo, hi)`` or ``None``: bounds on the point that
+        every feasible trajectory satisfies (proved, e.g. reachable boxes), added as rows;
+        the linear rows they imply are left out (:meth:`WalkProgram.solve`).
 
     Returns
     -------
@@ -792,7 +818,7 @@ def solve_restriction(
         gcs, walk, edges=edges, target_point=x_target is not None,
         terminal_rows=0 if F is None else F.shape[0], cache=cache,
     )
-    sol = prog.solve(x_source, x_target, F, settings, pool)
+    sol = prog.solve(x_source, x_target, F, settings, pool, knot_bounds)
     overrides = () if edges is None else tuple(
         (i, e) for i, e in enumerate(prog.edges) if gcs.edge(e.tail, e.head) is not e
     )
