@@ -409,3 +409,36 @@ def test_reach_bound_is_below_every_program_optimum():
                 checked += 1
                 tight += lb > 0.5 * sol.objective
     assert checked > 30 and tight > 5
+
+
+def test_reach_knot_bounds_leave_every_solution_unchanged():
+    from gcswalk.motion import reach_knot_bounds
+
+    mg = maze_graph()
+    xs = mg.source_state(Q_SOURCE)
+    bounds = reach_knot_bounds(mg)
+    walks = [MAZE_WALK, MAZE_WALK[:6], MAZE_WALK[:10], ("A", "A", "B", "B"),
+             ("A",) * 3 + ("B",) * 2 + ("S",) * 3 + ("F",) * 2 + ("target",)]
+    feasible = 0
+    for w in walks:
+        kb = bounds(w, xs)
+        ref = solve_restriction(mg.gcs, w, xs, cache={})
+        if kb is None:  # an empty box: the program is infeasible
+            assert not ref.success, w
+            continue
+        assert len(kb) == len(w) and kb[0] is None
+        got = solve_restriction(mg.gcs, w, xs, cache={}, knot_bounds=kb)
+        assert got.status == ref.status, w
+        if ref.success:
+            feasible += 1
+            assert got.cost == pytest.approx(ref.cost, abs=1e-7)
+            assert verify_walk(mg.gcs, got).ok
+    assert feasible >= 3
+    # a search whose post-processing uses them returns the same walk and cost
+    from gcswalk.problems import arm_planar
+
+    ctg = arm_planar.synthesize(mg)
+    plain = arm_planar.run_trial(mg, ctg, arm_planar.search_options(mg))
+    fast = arm_planar.run_trial(mg, ctg, arm_planar.search_options(mg, knot_bounds=bounds))
+    assert fast["success"] and fast["walk"] == plain["walk"]
+    assert fast["cost"] == pytest.approx(plain["cost"], abs=1e-7)

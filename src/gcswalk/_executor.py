@@ -1,9 +1,11 @@
 """Batch solving of candidate programs: serial, thread pool or forked process pool.
 
-A *task* is ``(walk, x_source, x_target, F, settings)``; results come back in task order, never
-in completion order, so runs are deterministic whatever the backend.  Each backend keeps compiled
-programs (one per vertex sequence and terminal shape) for its whole life; the process pool's
-workers keep their own caches, receive the graph once (inherited at fork) and then only numbers.
+A *task* is ``(walk, x_source, x_target, F, settings)``, optionally followed by per-point bounds
+(``knot_bounds`` of :meth:`gcswalk.restriction.WalkProgram.solve`); results come back in task
+order, never in completion order, so runs are deterministic whatever the backend.  Each backend
+keeps compiled programs (one per vertex sequence and terminal shape) for its whole life; the
+process pool's workers keep their own caches, receive the graph once (inherited at fork) and then
+only numbers.
 """
 
 from __future__ import annotations
@@ -35,7 +37,7 @@ class BatchResult:
     build_time: float
 
 
-Task = tuple  # (walk, x_source, x_target, F, settings)
+Task = tuple  # (walk, x_source, x_target, F, settings[, knot_bounds])
 
 
 _RETRY = frozenset({Status.NUMERICAL_FAILURE, Status.ITERATION_LIMIT})
@@ -48,19 +50,20 @@ def _refined(settings: SolverSettings) -> SolverSettings:
 
 
 def _run_task(gcs: GraphOfConvexSets, cache: dict, task: Task) -> BatchResult:
-    walk, x_source, x_target, F, settings = task
+    walk, x_source, x_target, F, settings = task[:5]
+    kb = task[5] if len(task) > 5 else None
     prog, cached = compile_walk(
         gcs, walk, target_point=x_target is not None,
         terminal_rows=0 if F is None else F.shape[0], cache=cache,
     )
     solve_time = 0.0
     if not settings.iterative_refinement:
-        sol = prog.solve(x_source, x_target, F, settings)
+        sol = prog.solve(x_source, x_target, F, settings, knot_bounds=kb)
         if sol.status not in _RETRY:
             return _batch_result(sol, sol.solve_time, cached, prog)
         solve_time = sol.solve_time  # retried with refinement (method.md section 9)
         settings = _refined(settings)
-    sol = prog.solve(x_source, x_target, F, settings)
+    sol = prog.solve(x_source, x_target, F, settings, knot_bounds=kb)
     return _batch_result(sol, solve_time + sol.solve_time, cached, prog)
 
 

@@ -58,6 +58,7 @@ __all__ = [
     "overlap_pairs",
     "reach_bound",
     "reach_filter",
+    "reach_knot_bounds",
     "retime_blocks",
     "retime_walk",
     "sample_trajectory",
@@ -1458,6 +1459,31 @@ def reach_bound(motion: MotionGraph):
     """
     f = _reach_filter_of(motion)
     return None if f is None else f.bound
+
+
+def reach_knot_bounds(motion: MotionGraph):
+    """A ``SearchOptions.knot_bounds`` for motion graphs: the reachable boxes as bounds.
+
+    For a walk to the target the boxes forward from the start and backward from the goal at
+    rest (:meth:`_ReachFilter.schedule_boxes`), for another walk the forward ones, as bounds
+    on ``(q, q̇)`` of every knot but the first (fixed) and a target point; ``None`` when a box
+    is empty (the program is infeasible anyway) and for the jerk variant.
+    """
+    f = _reach_filter_of(motion)
+    if f is None:
+        return None
+    n = motion.spec.n
+
+    def bounds(walk, x_start):
+        walk = tuple(walk)
+        x = np.asarray(x_start, dtype=float)
+        if walk[-1] == f.target:  # the knots before the target point
+            boxes = f.schedule_boxes(walk, None, x)
+            return _knot_bounds([boxes], x.size, n) if boxes else None
+        boxes = [f._forward(walk[: j + 1], x) for j in range(len(walk))]  # every knot
+        return None if any(b is None for b in boxes) else _knot_bounds([boxes], x.size, n)[:-1]
+
+    return bounds
 
 
 def make_retime_hook(motion: MotionGraph, **kwargs):

@@ -115,6 +115,15 @@ class SearchOptions:
         with ``goal_test_on_generation`` and by the A*-like driver.  A bound above the optimum
         changes the search: it must be a proved one (e.g.
         :func:`gcswalk.motion.reach_bound`).
+    knot_bounds : callable, optional
+        ``bounds(walk, x_start) -> sequence | None``: per point of the walk's program a pair
+        ``(lo, hi)`` (or ``None``) that every feasible trajectory satisfies, a proved bound
+        (e.g. :func:`gcswalk.motion.reach_knot_bounds`).  Post-processing solves its programs
+        with them, leaving out the linear rows they imply (``knot_bounds`` of
+        :func:`gcswalk.restriction.solve_restriction`); the solutions are the same.
+    knot_bounds_in_search : bool
+        Also use ``knot_bounds`` for the search's candidate programs (each bounded program
+        then needs a Clarabel solver of its own, instead of one kept per compiled walk).
     time_limit : float
         Wall-clock limit in seconds; exceeding it returns status ``timeout``.
     parallel : {"serial", "threads", "processes"}
@@ -150,6 +159,8 @@ class SearchOptions:
     postprocess_hook: Callable | None = field(default=None, compare=False)
     candidate_filter: Callable | None = field(default=None, compare=False)
     candidate_bound: Callable | None = field(default=None, compare=False)
+    knot_bounds: Callable | None = field(default=None, compare=False)
+    knot_bounds_in_search: bool = False
     time_limit: float = math.inf
     parallel: str = "serial"
     n_workers: int | None = None
@@ -233,8 +244,13 @@ class _Run:
         self.check_time()
         if not tasks:
             return []
-        full = [(w, x0, self.x_target if w[-1] == self.p.target else None, F, s)
-                for (w, x0, F, s) in tasks]
+        bounds = self.p.options.knot_bounds
+        if bounds is None or not (post or self.p.options.knot_bounds_in_search):
+            full = [(w, x0, self.x_target if w[-1] == self.p.target else None, F, s)
+                    for (w, x0, F, s) in tasks]
+        else:
+            full = [(w, x0, self.x_target if w[-1] == self.p.target else None, F, s,
+                     bounds(w, x0)) for (w, x0, F, s) in tasks]
         out = self.p._executor.map(full)
         times = [r.solve_time for r in out]
         self.solves += len(out)

@@ -46,6 +46,7 @@ from ..motion import (
     overlap_pairs,
     reach_bound,
     reach_filter,
+    reach_knot_bounds,
     sample_trajectory,
 )
 from ..results import WalkResult
@@ -513,7 +514,12 @@ def search_options(motion: MotionGraph | None = None, *, retime: bool = True, **
 
     Candidates that :func:`gcswalk.motion.reach_filter` proves infeasible are skipped, and
     the others are solved lazily, smallest :func:`gcswalk.motion.reach_bound` first: the
-    same walks, with 72 solves per query instead of 857 (Table 1, docs/table1.md).  They are
+    same walks, with 72 solves per query instead of 857 (Table 1, docs/table1.md).
+    Post-processing solves its full walks with the reachable boxes as bounds
+    (:func:`gcswalk.motion.reach_knot_bounds`), which leave out about half the region rows
+    (the same solutions; 25 alternating queries: mean 0.463 -> 0.404 s, p90 0.633 -> 0.531
+    s).  The search's candidates do not: a bounded program cannot keep its Clarabel solver
+    from query to query (0.53 s mean with them).  They are
     solved on a thread pool (``parallel="threads"``, one worker per core), as are the
     re-timing's schedules: these programs are large enough (about 100 variables, up to 3300
     rows) for Clarabel's GIL-free solve to dominate (13 queries alternating with the serial
@@ -524,7 +530,8 @@ def search_options(motion: MotionGraph | None = None, *, retime: bool = True, **
     mg = iiwa_graph() if motion is None else motion
     kw: dict[str, Any] = {"driver": "greedy", "lookahead": LOOKAHEAD,
                           "precompute_k_step_table": True, "parallel": "threads",
-                          "candidate_filter": reach_filter(mg), "candidate_bound": reach_bound(mg)}
+                          "candidate_filter": reach_filter(mg), "candidate_bound": reach_bound(mg),
+                          "knot_bounds": reach_knot_bounds(mg)}
     if retime:
         kw["postprocess_hook"] = make_retime_hook(mg, n_workers=2)
     kw.update(overrides)
