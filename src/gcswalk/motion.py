@@ -1221,7 +1221,14 @@ class _ReachFilter:
             R = motion.regions[u] if u == v else intersect(motion.regions[u], motion.regions[v])
             norm = np.linalg.norm(R.A, axis=1)
             lo, hi = R.bounding_box()
-            self.rows[(u, v)] = (R.A, np.abs(R.A), R.b + tol * norm, lo - tol, hi + tol)
+            # faces by column (contiguous per joint), with 1/a_ij split by sign for _tighten
+            AT = np.ascontiguousarray(R.A.T)
+            with np.errstate(divide="ignore"):
+                inv = 1.0 / AT
+            pos, neg = AT > 0.0, AT < 0.0
+            self.rows[(u, v)] = (AT, np.abs(AT), R.b + tol * norm, lo - tol, hi + tol,
+                                 np.where(pos, inv, 0.0), np.where(pos, 0.0, np.inf),
+                                 np.where(neg, inv, 0.0), np.where(neg, 0.0, -np.inf))
 
     def _tighten(self, key: tuple[str, str], lo: np.ndarray, hi: np.ndarray):
         """The box ``[lo, hi]`` shrunk to contain its part in the end-knot set of edge ``key``
@@ -1232,18 +1239,18 @@ class _ReachFilter:
         region has ``q_j <= lo_j + s_i / a_ij`` where ``a_ij > 0`` (``>= hi_j + s_i / a_ij``
         where ``a_ij < 0``); ``s_i < 0`` leaves the whole box outside face ``i``.
         """
-        A, absA, b, blo, bhi = self.rows[key if key in self.rows else key[::-1]]
+        AT, absAT, b, blo, bhi, ipos, upos, ineg, uneg = self.rows[
+            key if key in self.rows else key[::-1]]
         lo, hi = np.maximum(lo, blo), np.minimum(hi, bhi)
-        if np.any(lo > hi):
+        if (lo > hi).any():
             return None
         c, r = 0.5 * (lo + hi), 0.5 * (hi - lo)
-        slack = b - (A @ c - absA @ r)
-        if np.any(slack < 0.0):
+        slack = b - (c @ AT - r @ absAT)
+        if slack.size and slack.min() < 0.0:
             return None
-        with np.errstate(divide="ignore"):
-            step = slack[:, None] / A  # +-inf where a_ij = 0
-        up = np.where(A > 0.0, step, np.inf).min(axis=0)
-        down = np.where(A < 0.0, step, -np.inf).max(axis=0)
+        # s_i / a_ij over the faces with a_ij > 0 (resp. < 0); the others give +inf (-inf)
+        up = (ipos * slack + upos).min(axis=1)
+        down = (ineg * slack + uneg).max(axis=1)
         return np.maximum(lo, hi + down), np.minimum(hi, lo + up)
 
     def _goal(self, x: np.ndarray, goal):
