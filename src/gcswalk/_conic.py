@@ -508,6 +508,11 @@ class SolverPool:
                 self._free.popitem(last=False)
 
 
+#: Plans of :meth:`ConicProgram.bounded` (least recently used out).
+_PLANS: OrderedDict = OrderedDict()
+_PLANS_LOCK = threading.Lock()
+
+
 class ConicProgram:
     """Assembled conic data; :meth:`solve` runs Clarabel and reports status and timings.
 
@@ -571,15 +576,40 @@ class ConicProgram:
         lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
         m0 = sum(c.dim for c in self.cones if isinstance(c, clarabel.ZeroConeT))
         m1 = sum(c.dim for c in self.cones if isinstance(c, clarabel.NonnegativeConeT))
-        split = self.__dict__.get("_split")
-        if split is None:  # A as CSR, and its positive and negative parts
-            R = self.A.tocsr()
-            split = self.__dict__["_split"] = (R, R.multiply(R > 0).tocsr(),
-                                               R.multiply(R < 0).tocsr())
-        R, Rp, Rn = split
+        ineq = self.__dict__.get("_ineq")
+        if ineq is None:  # the entries of A in inequality rows
+            ineq = self.__dict__["_ineq"] = np.flatnonzero(
+                (self.A.indices >= m0) & (self.A.indices < m0 + m1))
+        # what is left out depends on the pattern, the inequality rows and the bounds only:
+        # programs sharing them (one walk's re-timed schedules) share one plan
+        h = hashlib.blake2b(self.pattern_key(), digest_size=16)
+        for arr in (self.A.data[ineq], b[m0:m0 + m1], lo, hi):
+            h.update(np.ascontiguousarray(arr).tobytes())
+        key = h.digest()
+        with _PLANS_LOCK:
+            plan = _PLANS.get(key)
+            if plan is not None:
+                _PLANS.move_to_end(key)
+        if plan is None:
+            plan = self._bound_plan(lo, hi, b, m0, m1)
+            with _PLANS_LOCK:
+                _PLANS[key] = plan
+                while len(_PLANS) > 64:
+                    _PLANS.popitem(last=False)
+        src, fill, indices, indptr, rows, k1, up, dn, cones, tags = plan
+        data = fill.copy()
+        data[src[0]] = self.A.data[src[1]]
+        A = sp.csc_matrix((data, indices, indptr),
+                          shape=(rows.size + up.size + dn.size, self.num_variables))
+        bb = np.concatenate([b[rows[:k1]], hi[up], -lo[dn], b[rows[k1:]]])
+        return ConicProgram(self.P, self.q, A, bb, cones, self.constant, tags)
+
+    def _bound_plan(self, lo, hi, b, m0: int, m1: int) -> tuple:
+        """The rows :meth:`bounded` keeps and where the reduced ``A`` takes its entries."""
+        R = self.A.tocsr()
+        Rp, Rn = R.multiply(R > 0).tocsr(), R.multiply(R < 0).tocsr()
         with np.errstate(invalid="ignore"):  # inf * 0 cannot occur: stored entries only
-            top = Rp @ np.where(np.isfinite(hi), hi, np.inf) + Rn @ np.where(
-                np.isfinite(lo), lo, -np.inf)
+            top = Rp @ hi + Rn @ lo
         keep = np.ones(self.num_rows, dtype=bool)
         keep[m0:m0 + m1] = ~(top[m0:m0 + m1] <= b[m0:m0 + m1])
         # only the bounds the left-out rows rely on become rows: upper bounds of their
@@ -587,14 +617,21 @@ class ConicProgram:
         out = np.flatnonzero(~keep)
         up, dn = np.unique(Rp[out].indices), np.unique(Rn[out].indices)
         n = self.num_variables
-        B = sp.csr_matrix((np.concatenate([np.ones(up.size), -np.ones(dn.size)]),
+        # the reduced matrix built on entry numbers: k + 1 for entry k of A, -1 / -2 for the
+        # entries +1 / -1 of the bound rows
+        I = sp.csc_matrix((np.arange(1, self.A.nnz + 1, dtype=float), self.A.indices,
+                           self.A.indptr), shape=self.A.shape).tocsr()
+        B = sp.csr_matrix((np.concatenate([np.full(up.size, -1.0), np.full(dn.size, -2.0)]),
                            np.concatenate([up, dn]), np.arange(up.size + dn.size + 1)),
                           shape=(up.size + dn.size, n))
         rows = np.flatnonzero(keep)
         k1 = int(np.searchsorted(rows, m0 + m1))  # kept rows before the cones after nonneg
-        A = sp.vstack([R[rows[:k1]], B, R[rows[k1:]]], format="csc")
-        A.sort_indices()
-        bb = np.concatenate([b[rows[:k1]], hi[up], -lo[dn], b[rows[k1:]]])
+        M = sp.vstack([I[rows[:k1]], B, I[rows[k1:]]], format="csc")
+        M.sort_indices()
+        code = M.data.astype(np.int64)
+        fill = np.where(code == -1, 1.0, np.where(code == -2, -1.0, 0.0))
+        at = np.flatnonzero(code > 0)
+        src = (at, code[at] - 1)
         kept1 = k1 - m0
         cones = []
         if m0:
@@ -604,7 +641,7 @@ class ConicProgram:
         cones += [c for c in self.cones
                   if not isinstance(c, (clarabel.ZeroConeT, clarabel.NonnegativeConeT))]
         tags = {t: r for t, r in self.tags.items() if all(hi_ <= m0 for _, hi_ in r)}
-        return ConicProgram(self.P, self.q, A, bb, cones, self.constant, tags)
+        return (src, fill, M.indices, M.indptr, rows, k1, up, dn, cones, tags)
 
     def _solve_pooled(self, settings: SolverSettings, pool: SolverPool, b, q,
                       P_values) -> ConicSolution:
