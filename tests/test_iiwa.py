@@ -265,3 +265,18 @@ def test_relative_potentials_on_a_sub_problem():
     assert max(full.sizes.psd_block_dims) == 29 and full.regularization_shrink < 1.0
     with pytest.raises(GCSModelError):
         synthesize(mg, potentials="nope")
+
+
+def test_moving_a_visit_to_another_block_shortens_a_re_timed_walk():
+    mg = iiwa_graph()
+    q = make_iiwa_queries(0)[27]  # LS_T-27: the walk the search finds re-times to no gain
+    xs = q.x_source(mg)
+    walk = ("LS_T",) * 2 + ("ALBT",) + ("FRS5",) * 3 + ("ARB",) * 3 + ("RB", TARGET)
+    res = solve_restriction(mg.gcs, walk, xs, q.x_target(mg))
+    plain = retime_walk(mg, res)
+    assert mg.duration(plain) == pytest.approx(2.5)
+    more = retime_walk(mg, res, reallocate=True)
+    assert mg.duration(more) == pytest.approx(2.375)  # one ARB visit moved to RB, re-timed
+    assert more.walk.count("ARB") == 2 and more.walk.count("RB") == 2
+    assert "visit moved" in more.message
+    assert verify_walk(mg.gcs, more, x_source=xs).ok and check_motion_limits(mg, more).ok

@@ -442,3 +442,24 @@ def test_reach_knot_bounds_leave_every_solution_unchanged():
     fast = arm_planar.run_trial(mg, ctg, arm_planar.search_options(mg, knot_bounds=bounds))
     assert fast["success"] and fast["walk"] == plain["walk"]
     assert fast["cost"] == pytest.approx(plain["cost"], abs=1e-7)
+
+
+def test_reallocating_visits_never_lengthens_the_re_timing():
+    from gcswalk.motion import _moved_visits
+
+    moved = _moved_visits(("A", "A", "B", "C", "C", "C", "t"))
+    assert ("A", "B", "B", "C", "C", "C", "t") in moved
+    assert ("A", "A", "A", "B", "C", "C", "t") in moved
+    assert len(moved) == 4 and all(len(w) == 7 and w[-1] == "t" for w in moved)
+    assert all("B" in w for w in moved)  # a block of one keeps its visit
+    mg = maze_graph()
+    xs = mg.source_state(Q_SOURCE)
+    res = solve_restriction(mg.gcs, MAZE_WALK, xs)
+    plain = retime_walk(mg, res)
+    more = retime_walk(mg, res, reallocate=True)
+    assert more.success and verify_walk(mg.gcs, more).ok and check_motion_limits(mg, more).ok
+    assert mg.duration(more) == pytest.approx(mg.duration(plain))  # no moved walk is feasible
+    assert more.num_solves > plain.num_solves
+    # min_blocks: smaller subsets are not tried
+    fewer = retime_walk(mg, res, min_blocks=len(retime_blocks(MAZE_WALK)) + 1)
+    assert fewer.edge_overrides == () and mg.duration(fewer) == mg.duration(res)

@@ -498,12 +498,15 @@ def _psd_projected(ctg):
                                message=f"{ctg.message}; {note}" if ctg.message else note)
 
 
-def search_options(motion: MotionGraph | None = None, *, retime: bool = True, **overrides: Any):
+def search_options(motion: MotionGraph | None = None, *, retime: bool = True,
+                   reallocate: bool = False, **overrides: Any):
     """The search settings of §3.6 as a ``SearchOptions``.
 
     Greedy driver with backtracking, lookahead ``k = 3`` (see below), the precomputed k-step
     feasibility table, the §3.5 re-timing as post-process hook (``retime=False`` keeps every
-    visit at ``Δt``).  ``overrides`` replace single fields (e.g. ``lookahead=2``).
+    visit at ``Δt``; ``reallocate=True`` also lets the re-timing move one visit to another
+    block, see :func:`gcswalk.motion.retime_walk`).  ``overrides`` replace single fields
+    (e.g. ``lookahead=2``).
 
     problems.md §3.6 proposes k = 2 with k = 3 as a second row.  With our potentials k = 2
     stalls in the target bin: from rest, ``q_t`` is reachable in two visits only within about
@@ -533,7 +536,7 @@ def search_options(motion: MotionGraph | None = None, *, retime: bool = True, **
                           "candidate_filter": reach_filter(mg), "candidate_bound": reach_bound(mg),
                           "knot_bounds": reach_knot_bounds(mg)}
     if retime:
-        kw["postprocess_hook"] = make_retime_hook(mg, n_workers=2)
+        kw["postprocess_hook"] = make_retime_hook(mg, n_workers=2, reallocate=reallocate)
     kw.update(overrides)
     return SearchOptions(**kw)
 
