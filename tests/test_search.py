@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 from gcswalk import (
     Box,
     Ellipsoid,
+    GCSModelError,
     GraphOfConvexSets,
     HPolytope,
     InfeasibleQueryError,
@@ -393,3 +394,21 @@ def test_screened_post_processing_ends_with_an_exact_re_solve(ex1):
     r = shortest_walk(g, "s", X_SOURCE, "t", X_TARGET, cost_to_go=ctg,
                       options=SearchOptions(postprocess_hook=redo))
     assert r.trajectory[1] is seen[-1].trajectory[1]  # the hook's own solution, no re-solve
+
+
+def test_heuristic_weight_of_the_astar_driver(ex1):
+    g, ctg = ex1
+    with pytest.raises(GCSModelError, match="heuristic_weight"):
+        SearchOptions(heuristic_weight=0.0)
+    base = dict(driver="astar", lookahead=1, prefix_reoptimization=True)
+    plain = shortest_walk(g, "s", X_SOURCE, "t", X_TARGET, cost_to_go=ctg,
+                          options=SearchOptions(**base))
+    same = shortest_walk(g, "s", X_SOURCE, "t", X_TARGET, cost_to_go=ctg,
+                         options=SearchOptions(**base, heuristic_weight=1.0))
+    assert same.walk == plain.walk and same.stats.expansions == plain.stats.expansions
+    for w in (2.0, 5.0):
+        r = shortest_walk(g, "s", X_SOURCE, "t", X_TARGET, cost_to_go=ctg,
+                          options=SearchOptions(**base, heuristic_weight=w))
+        assert r.success and verify_walk(g, r).ok
+        assert r.stats.expansions <= plain.stats.expansions
+        assert r.cost >= plain.lower_bound - 1e-6

@@ -71,6 +71,11 @@ class SearchOptions:
         always.
     zero_heuristic : bool
         Drop the cost-to-go term (ablation).
+    heuristic_weight : float
+        A*-like driver only: a child's priority is ``g + w (f - g)`` instead of ``f``, with
+        ``g`` its cost so far and ``f`` its score (cost so far plus the lookahead beyond it
+        and the cost-to-go): weighted A*.  ``w > 1`` trusts the bound more and expands fewer
+        nodes where it is flat, at the price of possibly dearer walks; default 1.
     goal_test_on_generation : bool
         When a child is created at a vertex with an edge to the target, also solve the child
         extended by that edge (one more program) and, if it is feasible, push the resulting
@@ -148,6 +153,7 @@ class SearchOptions:
     prefix_reoptimization: bool = False
     prefix_reoptimization_ratio: int = 1
     zero_heuristic: bool = False
+    heuristic_weight: float = 1.0
     goal_test_on_generation: bool = False
     precompute_k_step_table: bool = False
     run_shortening: bool = True
@@ -181,6 +187,9 @@ class SearchOptions:
                 raise GCSModelError(f"SearchOptions.{name} must be >= 1")
         if self.backtracking_limit < 0:
             raise GCSModelError("SearchOptions.backtracking_limit must be >= 0")
+        if not (math.isfinite(self.heuristic_weight) and self.heuristic_weight > 0):
+            raise GCSModelError("SearchOptions.heuristic_weight must be a positive number, "
+                                f"got {self.heuristic_weight!r}")
         if self.max_visits_per_vertex is not None and self.max_visits_per_vertex < 1:
             raise GCSModelError("SearchOptions.max_visits_per_vertex must be >= 1 or None")
         if not self.time_limit > 0:
@@ -757,9 +766,12 @@ class WalkPlanner:
             stats["expansions"] += 1
             if not children:
                 stats["backtracks"] += 1
+            w = opts.heuristic_weight
             for score, child in children:
                 counter += 1
                 f = score if opts.prefix_reoptimization else node.g + score
+                if w != 1.0:
+                    f = child.g + w * (f - child.g)
                 heapq.heappush(pq, (self._key(f, child), counter, child))
         return Status.INFEASIBLE, None
 

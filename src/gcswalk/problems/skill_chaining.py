@@ -951,7 +951,7 @@ def search_options(**overrides: Any):
     so the answer is unchanged): without them about 60% of the candidate programs were
     infeasible, most of them order changes after a flip or a pick-and-place.
 
-    Three settings are ours (problems.md does not fix them):
+    Four settings are ours (problems.md does not fix them):
 
     * ``goal_test_on_generation=True``.  The synthesized bound is nearly flat here: along a
       solved walk ``J`` falls only from about 8 to 5 while the walk costs 12-30, and next to the
@@ -973,6 +973,12 @@ def search_options(**overrides: Any):
       without a solve.  It only rejects walks with no feasible point, so the search is the
       same; on the 100 random instances the median number of solves fell from 375 to 321
       (p90 4665 to 3758).
+    * ``heuristic_weight=2`` (weighted A*: a child's priority is its cost so far plus twice
+      ``J``).  Where ``J`` is flat the unweighted search is close to uniform-cost; weighting it
+      expands fewer nodes.  On the 100 random instances (one process, alternating order): p90
+      query time 3.63 -> 2.31 s, median 0.23 -> 0.10 s, 110 -> 68 s in all, success 100% both;
+      the same cost on 81 instances, dearer on 14 (by at most 2.9, 20%), cheaper on 5; median
+      cost 14.54 both, p90 21.35 -> 21.32.  ``heuristic_weight=1`` is the authors' search.
     """
     from ..search import SearchOptions
 
@@ -981,7 +987,8 @@ def search_options(**overrides: Any):
                           "prohibited_subsequences": PROHIBITED + INFEASIBLE,
                           "cycle_elimination": True,
                           "goal_test_on_generation": True, "max_expansions": 5000,
-                          "time_limit": 300.0, "candidate_filter": target_fits}
+                          "time_limit": 300.0, "candidate_filter": target_fits,
+                          "heuristic_weight": 2.0}
     kw.update(overrides)
     return SearchOptions(**kw)
 
