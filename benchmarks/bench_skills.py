@@ -126,6 +126,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--cycle-elimination", choices=("on", "off"), default="on",
                     help="general cycle elimination (on: ours; off: the authors')")
     ap.add_argument("--backtracking-limit", type=int, default=2)
+    ap.add_argument("--heuristic-weight", type=float, default=None,
+                    help="weighted A* (default that of skill_chaining.search_options, 2; "
+                         "1 is the authors' search)")
     ap.add_argument("--sweep", action="store_true",
                     help="also run backtracking limits 4 and 6 (problems.md section 4.6)")
     ap.add_argument("--fallback", choices=("none", "greedy"), default="none",
@@ -173,6 +176,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         "runs": {},
     }
     common = {"cycle_elimination": args.cycle_elimination == "on", "time_limit": args.time_limit}
+    if args.heuristic_weight is not None:
+        common["heuristic_weight"] = args.heuristic_weight
     limits = [args.backtracking_limit] + ([4, 6] if args.sweep else [])
     fb = sc.fallback_options(**common) if args.fallback == "greedy" else None
     for bl in dict.fromkeys(limits):
