@@ -687,8 +687,8 @@ class ConicProgram:
             Solve with a Clarabel solver of ``pool`` built for a program of the same sparsity
             pattern (and thread count), its data and tolerances replaced by this program's (a
             new solver the first time), and return it to the pool; the program keeps no
-            solver.  For many programs
-            that differ only in their coefficients, e.g. the schedules of a re-timing.
+            solver.  For many programs that differ only in their coefficients, e.g. the
+            schedules of a re-timing.
 
         The first solve keeps its Clarabel solver; later solves update its data (and its
         tolerances, for other settings with the same thread count) in place instead of

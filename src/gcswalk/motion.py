@@ -1062,8 +1062,9 @@ def retime_walk(
         Also try the walks with one visit moved from one block to another (same regions,
         same number of visits; ours, not the authors'): each one feasible with every step at
         ``dt`` is re-timed with more shortened blocks than the best schedule so far, and a
-        shorter one replaces it.  On the iiwa queries this finds 4 of the 7 shorter walks
-        that enumeration over region paths found on 33 queries.
+        shorter one replaces it.  On every third iiwa query (33) it found 6 of the 7 walks
+        0.125 s shorter that enumeration over region paths found; on all 99, 9 walks 0.125 s
+        shorter, at about twice the query time (so it is off by default).
 
     Returns
     -------

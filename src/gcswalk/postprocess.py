@@ -40,10 +40,10 @@ def _solve_batch(planner: WalkPlanner, run: _Run, walks, x_source,
                  settings) -> list[WalkResult | None]:
     """Solve ``walks`` from the source with ``settings``; ``None`` for infeasible ones (also for
     those the options' candidate filter proves infeasible, which are not solved)."""
-    s = settings
     keep = planner.options.candidate_filter
     ok = [keep is None or keep(w, x_source) for w in walks]
-    solved = iter(run.batch([(w, x_source, None, s) for w, k in zip(walks, ok) if k], post=True))
+    solved = iter(run.batch([(w, x_source, None, settings) for w, k in zip(walks, ok) if k],
+                            post=True))
     results: list[WalkResult | None] = []
     for w, k in zip(walks, ok):
         r = next(solved) if k else None
