@@ -1260,7 +1260,9 @@ class _ReachFilter:
         self.goal_at = spec.state_dim if motion.goal_in_state else None
         self.goal = None if motion.target_point is None else np.asarray(motion.target_point)
         self.dt = {e.key: edge_dt(e, spec) for e in motion.gcs.edges}
-        self._memo: OrderedDict = OrderedDict()  # walk -> (start point, last knot's boxes)
+        # walk -> (start point, last knot's boxes); (None, walk) -> (start point, the boxes of
+        # schedule_boxes with the edges' durations)
+        self._memo: OrderedDict = OrderedDict()
         self._lock = threading.Lock()
         # the end knot of a visit lies in its region, or in the overlap for a region change
         self.rows = {}
@@ -1325,7 +1327,28 @@ class _ReachFilter:
         """The boxes ``(ql, qh, vl, vh)`` of the knots ``0 .. len(walk) - 2`` of a walk to the
         target (see :meth:`schedule_feasible`): every feasible trajectory of the schedule has
         its knots in them.  ``None`` when the schedule is proved infeasible; ``()`` when there
-        is nothing to bound (no goal, or not a walk to the target)."""
+        is nothing to bound (no goal, or not a walk to the target).
+
+        With the edges' own durations and the goal of ``x_start`` the result is kept with the
+        prefix memo (post-processing asks for a walk's filter and then for its bounds).
+        """
+        if dts is not None or goal is not None:
+            return self._schedule_boxes(walk, dts, x_start, goal)
+        key = (None, tuple(walk))  # no walk starts with None: apart from the prefix entries
+        x = np.asarray(x_start, dtype=float)
+        with self._lock:
+            hit = self._memo.get(key)
+            if hit is not None and np.array_equal(hit[0], x):
+                self._memo.move_to_end(key)
+                return hit[1]
+        boxes = self._schedule_boxes(walk, None, x, None)
+        with self._lock:
+            self._memo[key] = (x.copy(), boxes)
+            if len(self._memo) > 4096:
+                self._memo.popitem(last=False)
+        return boxes
+
+    def _schedule_boxes(self, walk, dts, x_start, goal):
         n, tol = self.n, self.tol
         x = np.asarray(x_start, dtype=float)
         g = self._goal(x, goal)

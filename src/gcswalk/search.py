@@ -253,13 +253,10 @@ class _Run:
         self.check_time()
         if not tasks:
             return []
-        bounds = self.p.options.knot_bounds
-        if bounds is None or not (post or self.p.options.knot_bounds_in_search):
-            full = [(w, x0, self.x_target if w[-1] == self.p.target else None, F, s)
-                    for (w, x0, F, s) in tasks]
-        else:
-            full = [(w, x0, self.x_target if w[-1] == self.p.target else None, F, s,
-                     bounds(w, x0)) for (w, x0, F, s) in tasks]
+        opts = self.p.options
+        bounds = opts.knot_bounds if post or opts.knot_bounds_in_search else None
+        full = [(w, x0, self.x_target if w[-1] == self.p.target else None, F, s,
+                 None if bounds is None else bounds(w, x0)) for (w, x0, F, s) in tasks]
         out = self.p._executor.map(full)
         times = [r.solve_time for r in out]
         self.solves += len(out)
@@ -747,6 +744,7 @@ class WalkPlanner:
         pq = [(0.0, counter, root)]
         deepest = 0
         pops = 0
+        w = opts.heuristic_weight
         while pq:
             run.check_time()
             _, _, node = heapq.heappop(pq)
@@ -766,7 +764,6 @@ class WalkPlanner:
             stats["expansions"] += 1
             if not children:
                 stats["backtracks"] += 1
-            w = opts.heuristic_weight
             for score, child in children:
                 counter += 1
                 f = score if opts.prefix_reoptimization else node.g + score
