@@ -121,7 +121,7 @@ def test_unreachable_target_and_budget():
                inequalities=(np.array([[0.0, 1.0]]), [0.5]))  # x_v <= 0.5: infeasible
     g.add_edge("far", "t", cost=edge_squared_distance(1, constant=1.0))
     r = shortest_walk(g, "s", [0.0], "t", options=SearchOptions(max_expansions=50))
-    assert r.status in (Status.INFEASIBLE, Status.BUDGET_EXHAUSTED)
+    assert r.status in (Status.EXHAUSTED, Status.BUDGET_EXHAUSTED)
     assert r.stats.expansions > 0 and r.num_solves > 0 and r.timings.wall_s < 10
     g2 = GraphOfConvexSets()
     g2.add_vertex("s", Point([0.0]))
@@ -130,6 +130,22 @@ def test_unreachable_target_and_budget():
     g2.add_edge("x", "t")
     r2 = shortest_walk(g2, "s", [0.0], "t")
     assert r2.status == Status.INFEASIBLE and "no path" in r2.message
+
+
+def test_a_search_out_of_candidates_is_exhausted_not_infeasible():
+    """Every walk s -> a ... -> far is infeasible: the search runs dry, which proves nothing."""
+    g = GraphOfConvexSets()
+    g.add_vertex("s", Point([0.0]))
+    g.add_vertex("a", Box([0], [1]))
+    g.add_vertex("far", Box([5], [6]))
+    g.add_vertex("t", Point([9.0]))
+    g.add_edge("s", "a")
+    g.add_edge("a", "far", inequalities=(np.array([[0.0, 1.0]]), [0.5]))  # x_far <= 0.5
+    g.add_edge("far", "t")
+    for driver in ("greedy", "astar"):
+        r = shortest_walk(g, "s", [0.0], "t", options=SearchOptions(driver=driver))
+        assert r.status == Status.EXHAUSTED and not r.success, driver
+        assert r.message == "search ended: exhausted" and r.num_solves > 0
 
 
 def test_time_limit_is_honoured(ex1):
@@ -359,7 +375,7 @@ def test_lazy_greedy_with_a_candidate_bound_pops_the_same_nodes():
                       options=search_options(mg, **stuck))
     b = shortest_walk(mg.gcs, "A", xs, mg.target, qt, cost_to_go=ctg,
                       options=search_options(mg, candidate_bound=reach_bound(mg), **stuck))
-    assert a.status == b.status == "infeasible" and a.num_solves == b.num_solves
+    assert a.status == b.status == "exhausted" and a.num_solves == b.num_solves
 
 
 def test_screened_post_processing_ends_with_an_exact_re_solve(ex1):

@@ -43,7 +43,11 @@ class Status:
     but flagged.  ``INFEASIBLE``: a certificate of (near) primal infeasibility.  ``UNBOUNDED``:
     dual infeasible, a modelling error.  ``ITERATION_LIMIT``, ``NUMERICAL_FAILURE``: the solver
     stopped without an answer (the search treats these as infeasible and counts them).
-    ``TIMEOUT``, ``BUDGET_EXHAUSTED``: search limits reached.  ``NOT_SOLVED``: nothing ran.
+    ``TIMEOUT``, ``BUDGET_EXHAUSTED``: search limits reached.  ``EXHAUSTED``: the search ran
+    out of candidates (every one infeasible, or pruned by the per-tag expansion limit, the
+    repeated-state test or the prohibited subsequences): no walk was found, which is no proof
+    that none exists (``INFEASIBLE`` is kept for proofs, such as no path in the graph).
+    ``NOT_SOLVED``: nothing ran.
     """
 
     SOLVED = "solved"
@@ -54,6 +58,7 @@ class Status:
     NUMERICAL_FAILURE = "numerical_failure"
     TIMEOUT = "timeout"
     BUDGET_EXHAUSTED = "budget_exhausted"
+    EXHAUSTED = "exhausted"
     NOT_SOLVED = "not_solved"
 
     OK = frozenset({SOLVED, SOLVED_INACCURATE})

@@ -332,8 +332,9 @@ class WalkPlanner:
         Returns
         -------
         WalkResult
-            Status ``solved`` with the walk, or ``infeasible``, ``budget_exhausted`` or
-            ``timeout`` with the search statistics.
+            Status ``solved`` with the walk, or with the search statistics ``exhausted`` (no
+            candidate left: not a proof that no walk exists), ``infeasible`` (the source has no
+            path to the target in the graph), ``budget_exhausted`` or ``timeout``.
 
         Raises
         ------
@@ -735,7 +736,7 @@ class WalkPlanner:
             if stats["expansions"] >= opts.max_expansions:
                 return Status.BUDGET_EXHAUSTED, None
             levels.append(level)
-        return Status.INFEASIBLE, None
+        return Status.EXHAUSTED, None
 
     def _astar(self, run: _Run, source: str, x_source, stats):
         opts = self.options
@@ -770,7 +771,7 @@ class WalkPlanner:
                 if w != 1.0:
                     f = child.g + w * (f - child.g)
                 heapq.heappush(pq, (self._key(f, child), counter, child))
-        return Status.INFEASIBLE, None
+        return Status.EXHAUSTED, None
 
     def _search_result(self, node: _Node, status: str = Status.SOLVED) -> WalkResult:
         """A result from the search's own points (used when the final re-solve fails)."""
