@@ -163,7 +163,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0, help="seed of the query generator")
     ap.add_argument("--cache", default=None, help="load/save the cost-to-go here (.npz)")
     ap.add_argument("--lookahead", type=int, default=iiwa.LOOKAHEAD)
-    ap.add_argument("--no-retime", action="store_true", help="skip the 0.125 s re-timing")
+    ap.add_argument("--retime", choices=("free", "grid"), default="free",
+                    help="durations post-process: free (ours, sequential linear programming) "
+                         "or grid (the authors' 0.125 s re-timing)")
+    ap.add_argument("--no-retime", action="store_true", help="keep every visit at dt")
     ap.add_argument("--reallocate", action="store_true",
                     help="let the re-timing move one visit to another block (ours; slower)")
     ap.add_argument("--control-points", action="store_true",
@@ -210,7 +213,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         "paper": PAPER,
         "runs": {},
     }
-    opts = iiwa.search_options(mg, retime=not args.no_retime, reallocate=args.reallocate,
+    retime = False if args.no_retime else "grid" if args.reallocate else args.retime
+    opts = iiwa.search_options(mg, retime=retime, reallocate=args.reallocate,
                                lookahead=args.lookahead, time_limit=args.time_limit)
     recs = run_swp(queries, ctg, opts, mg, verbose=args.verbose)
     report["runs"][f"swp_k{args.lookahead}"] = {"summary": summarize(recs), "trials": recs}

@@ -220,6 +220,18 @@ def test_query_end_to_end_on_a_sub_problem(tmp_path):
                     options=search_options(mg, candidate_filter=None))
     assert off["walk"] == rec["walk"] and off["cost"] == pytest.approx(rec["cost"], abs=1e-7)
     assert off["num_solves"] >= rec["num_solves"]
+    # the default free durations are shorter than every visit at dt, and off the grid
+    raw = run_trial(IiwaQuery(0, "ARB", q_s, q_t), ctg, motion=mg,
+                    options=search_options(mg, retime=False))
+    assert raw["walk"] == rec["walk"] and rec["duration"] < raw["duration"] - 0.01
+    assert abs(rec["duration"] / 0.125 - round(rec["duration"] / 0.125)) > 1e-6
+    grid = run_trial(IiwaQuery(0, "ARB", q_s, q_t), ctg, motion=mg,
+                     options=search_options(mg, retime="grid"))
+    assert grid["success"] and grid["verified"] and grid["limits_ok"]
+    with pytest.raises(GCSModelError, match="retime"):
+        search_options(mg, retime="fast")
+    with pytest.raises(GCSModelError, match="reallocate"):
+        search_options(mg, reallocate=True)
 
 
 

@@ -67,6 +67,7 @@ __all__ = [
 #: Name of the packaged region file (inside ``gcswalk/data``).
 IIWA_REGIONS_RESOURCE = "iiwa_shelves_bins_regions.yaml"
 
+_MAX_OVERRIDES = 4096
 _LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
@@ -502,7 +503,7 @@ class MotionGraph:
     target_point: np.ndarray | None = None
     surrogate_point: np.ndarray | None = None
     goal_in_state: bool = False
-    _overrides: dict = field(default_factory=dict, repr=False)
+    _overrides: OrderedDict = field(default_factory=OrderedDict, repr=False)
 
     @property
     def goal_conditioned(self) -> bool:
@@ -564,7 +565,8 @@ class MotionGraph:
         return [k for k, R in self.regions.items() if np.all(R.A @ q - R.b <= tol)]
 
     def edge_with_dt(self, tail: str, head: str, dt: float) -> Edge:
-        """The edge ``tail -> head`` with visit duration ``dt`` (cached, for per-step overrides).
+        """The edge ``tail -> head`` with visit duration ``dt`` (kept, the 4096 most recently
+        used, for per-step overrides).
 
         Returns the graph's own edge when ``dt`` equals the spec's.
         """
@@ -575,6 +577,7 @@ class MotionGraph:
         key = (tail, head, round(dt, 12))
         hit = self._overrides.get(key)
         if hit is not None:
+            self._overrides.move_to_end(key)
             return hit
         to_target = tail != head and head == self.target
         scratch = GraphOfConvexSets("override")
@@ -588,6 +591,8 @@ class MotionGraph:
         )
         new = scratch.add_edge(tail, head, **kw)
         self._overrides[key] = new
+        while len(self._overrides) > _MAX_OVERRIDES:  # free durations make new edges each time
+            self._overrides.popitem(last=False)
         return new
 
     def step_edges(self, result: WalkResult) -> tuple[Edge, ...]:

@@ -35,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from ..durations import make_shorten_hook
 from ..errors import GCSModelError
 from ..motion import (
     MotionGraph,
@@ -498,14 +499,23 @@ def _psd_projected(ctg):
                                message=f"{ctg.message}; {note}" if ctg.message else note)
 
 
-def search_options(motion: MotionGraph | None = None, *, retime: bool = True,
+def search_options(motion: MotionGraph | None = None, *, retime: bool | str = True,
                    reallocate: bool = False, **overrides: Any):
     """The search settings of §3.6 as a ``SearchOptions``.
 
     Greedy driver with backtracking, lookahead ``k = 3`` (see below), the precomputed k-step
-    feasibility table, the §3.5 re-timing as post-process hook (``retime=False`` keeps every
-    visit at ``Δt``; ``reallocate=True`` also lets the re-timing move one visit to another
-    block, see :func:`gcswalk.motion.retime_walk`).  ``overrides`` replace single fields
+    feasibility table, and a re-timing post-process hook chosen by ``retime``:
+
+    * ``"free"`` (``True``, the default; ours): the durations of the search's walk become
+      free, shortened by sequential linear programming
+      (:func:`gcswalk.durations.shorten_durations`);
+    * ``"grid"`` (the authors', §3.5): the first visit of some blocks shortened to 0.125 s
+      (:func:`gcswalk.motion.retime_walk`; ``reallocate=True`` also moves one visit to
+      another block);
+    * ``False``: every visit keeps ``Δt``.
+
+    On the 99 queries the free durations have a median of 2.57 s against 2.75 s on the grid,
+    at about the grid's query time (docs/table1.md).  ``overrides`` replace single fields
     (e.g. ``lookahead=2``).
 
     problems.md §3.6 proposes k = 2 with k = 3 as a second row.  With our potentials k = 2
@@ -535,8 +545,15 @@ def search_options(motion: MotionGraph | None = None, *, retime: bool = True,
                           "precompute_k_step_table": True, "parallel": "threads",
                           "candidate_filter": reach_filter(mg), "candidate_bound": reach_bound(mg),
                           "knot_bounds": reach_knot_bounds(mg)}
-    if retime:
+    if retime not in (True, False, "free", "grid"):
+        raise GCSModelError(f"search_options: retime must be 'free', 'grid', True or False, "
+                            f"got {retime!r}")
+    if reallocate and retime != "grid":
+        raise GCSModelError("search_options: reallocate=True needs retime='grid'")
+    if retime == "grid":
         kw["postprocess_hook"] = make_retime_hook(mg, n_workers=2, reallocate=reallocate)
+    elif retime:
+        kw["postprocess_hook"] = make_shorten_hook(mg)
     kw.update(overrides)
     return SearchOptions(**kw)
 
@@ -699,7 +716,7 @@ def run_demo(
     query_index: int = 0,
     cache_path=None,
     contain_control_points: bool = False,
-    retime: bool = True,
+    retime: bool | str = True,
     **search_overrides: Any,
 ) -> dict[str, Any]:
     """Synthesize, search, verify and report one iiwa query (``gcswalk demo iiwa``).
@@ -716,8 +733,8 @@ def run_demo(
         Load/save the cost-to-go (see :func:`synthesize`).
     contain_control_points : bool
         Also keep the middle Bézier control points in their regions.
-    retime : bool
-        Apply the §3.5 re-timing.
+    retime : bool or {"free", "grid"}
+        The re-timing post-process (see :func:`search_options`).
     **search_overrides
         Passed to :func:`search_options`.
 

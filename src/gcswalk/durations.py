@@ -1,0 +1,398 @@
+"""Shorter visit durations for a solved motion walk by sequential linear programming.
+
+With the visit durations ``Δt_k`` fixed, a walk of the acceleration variant is a convex
+program (:func:`gcswalk.solve_restriction`); with them free it is not, because a knot's
+position is ``q_{k+1} = q_k + (q̇_k + q̇_{k+1}) Δt_k / 2``, bilinear in velocity and duration.
+:func:`shorten_durations` linearizes that product at a feasible trajectory, solves the linear
+program ``min Σ Δt_k`` inside a trust region on the durations, and keeps the proposed
+durations only if the exact program with them fixed is feasible (then it linearizes there;
+otherwise it halves the trust region).  Acceleration rows ``|q̇_{k+1} - q̇_k| <= a_max Δt_k``,
+velocity limits and region rows are linear and exact in both programs.  The walk (its regions)
+does not change, only the durations, which leave the fixed grid of :func:`retime_walk`.  The
+result is a local improvement, never longer than the input: the final trajectory is the
+walk's own convex program with the new durations as edge overrides, re-solved and checked
+like any other walk.  This is ours, not the authors' (they re-time on a 0.125 s grid only).
+"""
+
+from __future__ import annotations
+
+import time
+import weakref
+
+import clarabel
+import numpy as np
+import scipy.sparse as sp
+
+from ._conic import (
+    CANDIDATE_SETTINGS,
+    FINAL_SETTINGS,
+    ConicProgram,
+    SolverSettings,
+    Status,
+    _csc,
+)
+from .errors import GCSModelError
+from .motion import MotionGraph, _knot_bounds, _reach_filter_of, motion_graph_of
+from .results import SearchStats, Timings, WalkResult
+from .sets import intersect
+
+__all__ = ["make_shorten_hook", "shorten_durations"]
+
+_ROWS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _knot_rows(mg: MotionGraph, tail: str, head: str):
+    """Rows ``A q <= b`` (and ``|A|``) of the knot that ends a visit of ``tail`` and starts
+    one of ``head`` (its region, and the overlap with the tail region for an ``intersect``
+    edge); kept per graph."""
+    rows = _ROWS.setdefault(mg, {})
+    intersected = tail != head and mg.gcs.edge(tail, head).intersect
+    key = (tail, head) if intersected else (head, head)
+    if key not in rows:
+        R = intersect(mg.regions[tail], mg.regions[head]) if intersected else mg.regions[head]
+        A = np.asarray(R.A, dtype=float)
+        rows[key] = (A, np.asarray(R.b, dtype=float), np.abs(A))
+    return rows[key]
+
+
+class _Walk:
+    """The linear rows of one walk in the variables ``z = [q_1..q_{N-1}, q̇_1..q̇_{N-1}, Δt]``.
+
+    ``program(t_bar, q_bar, v_bar, trust, fixed=False)``: the products ``q̇ Δt`` linearized at
+    the point ``(t̄, q̄, q̇̄)``, the durations free within ``trust`` of ``t̄`` (cost ``Σ Δt``);
+    ``fixed=True``: the durations fixed to ``t̄``, where the linearization is exact (the exact
+    program, cost the control term ``w Σ ||(q̇_{k+1} - q̇_k) / Δt_k||²``).  Both keep every
+    knot position within ``position_trust · v_max · trust`` of ``q̄``.
+    """
+
+    def __init__(self, mg: MotionGraph, walk, q0, v0, qN, min_dt: float, max_dt: float,
+                 velocity_trust: float, position_trust: float):
+        spec = mg.spec
+        self.n, self.N = n, N = spec.n, len(walk) - 1
+        self.vmax, self.amax = np.asarray(spec.velocity_limits), spec.control_limits
+        self.w, self.min_dt, self.max_dt = spec.control_weight, min_dt, max_dt
+        self.vtrust = velocity_trust * self.amax
+        self.ptrust = position_trust * self.vmax
+        self.t0 = 2 * (N - 1) * n  # first column of the durations
+        self.nv = self.t0 + N
+        # columns of q_k and q̇_k (-1 for the fixed ends) and their constant values there
+        self.qc = np.full((N + 1, n), -1)
+        self.vc = np.full((N + 1, n), -1)
+        self.qc[1:N] = np.arange((N - 1) * n).reshape(N - 1, n)
+        self.vc[1:N] = (N - 1) * n + np.arange((N - 1) * n).reshape(N - 1, n)
+        self.Q, self.V = np.zeros((N + 1, n)), np.zeros((N + 1, n))
+        self.Q[0], self.Q[N], self.V[0] = q0, qN, v0
+        self.regions = [_knot_rows(mg, walk[k - 1], walk[k]) for k in range(1, N)]
+        self.control = ([(mg.regions[walk[k]].A, mg.regions[walk[k]].b) for k in range(N)]
+                        if spec.contain_control_points else None)
+
+    def program(self, t_bar, q_bar, v_bar, trust: float, fixed: bool) -> ConicProgram:
+        n, N, t0 = self.n, self.N, self.t0
+        t_bar = np.asarray(t_bar, dtype=float)
+        qb, vb = np.asarray(q_bar), np.asarray(v_bar)
+        tc = np.repeat(t0 + np.arange(N), n).reshape(N, n)  # Δt_k, once per coordinate
+        R, C, X, B = [], [], [], []
+        m = 0
+
+        def block(terms, rhs):
+            """Rows ``Σ coef * x <= or = rhs`` (one per entry of ``rhs``), each term a pair
+            (columns, coefficients) of ``rhs``'s shape; a fixed end moves to ``rhs``."""
+            nonlocal m
+            rhs = np.array(rhs, dtype=float)
+            rows = m + np.arange(rhs.size).reshape(rhs.shape)
+            for cols, coef, const in terms:
+                coef = np.broadcast_to(coef, rhs.shape)
+                free = cols >= 0
+                R.append(rows[free])
+                C.append(cols[free])
+                X.append(coef[free])
+                if const is not None:
+                    rhs[~free] -= coef[~free] * const[~free]
+            B.append(rhs.ravel())
+            m += rhs.size
+
+        half = 0.5 * t_bar[:, None]
+        s = vb[:-1] + vb[1:]
+        # q_{k+1} - q_k - (s Δt_k + t̄_k (q̇_k + q̇_{k+1}) - s t̄_k) / 2 = 0 (exact at t̄)
+        block([(self.qc[1:], 1.0, self.Q[1:]), (self.qc[:-1], -1.0, self.Q[:-1]),
+               (self.vc[:-1], -half, self.V[:-1]), (self.vc[1:], -half, self.V[1:]),
+               (tc, -0.5 * s, None)], -0.5 * s * t_bar[:, None])
+        T = t0 + np.arange(N)
+        if fixed:  # Δt fixed: equalities
+            block([(T, 1.0, None)], t_bar)
+        n_eq = m
+        for sg in (1.0, -1.0):  # ±(q̇_{k+1} - q̇_k) - a_max Δt_k <= 0
+            block([(self.vc[1:], sg, self.V[1:]), (self.vc[:-1], -sg, self.V[:-1]),
+                   (tc, -self.amax, None)], np.zeros((N, n)))
+        inner = slice(1, N)
+        for sg in (1.0, -1.0):  # |q̇_k| <= v_max, within the velocity trust of q̇̄_k
+            lim = np.broadcast_to(self.vmax, (N - 1, n))
+            if not fixed:
+                lim = np.minimum(lim, sg * vb[inner] + self.vtrust * trust)
+            block([(self.vc[inner], sg, None)], lim)
+        reach = self.ptrust * trust
+        for sg in (1.0, -1.0):  # |q_k - q̄_k| <= reach (element-wise)
+            block([(self.qc[inner], sg, None)], reach + sg * qb[inner])
+        for k in range(1, N):  # the region faces the box does not imply
+            A, b, absA = self.regions[k - 1]
+            near = b - A @ qb[k] <= absA @ reach
+            r, c = np.nonzero(A[near])
+            R.append(m + r)
+            C.append(self.qc[k][c])
+            X.append(A[near][r, c])
+            B.append(b[near])
+            m += int(near.sum())
+        if self.control is not None:  # A (q_k + (v̄_k Δt_k + t̄_k q̇_k - v̄_k t̄_k) / 2) <= b
+            for k in range(N):
+                A, b = self.control[k]
+                L, Av = len(b), 0.5 * (A @ vb[k])
+                rhs = b + Av * t_bar[k]
+                rows = np.repeat(m + np.arange(L), n)
+                for cols, coef, const in ((self.qc[k], A, self.Q[k]),
+                                          (self.vc[k], half[k] * A, self.V[k])):
+                    if cols[0] < 0:  # a fixed end knot
+                        rhs = rhs - coef @ const
+                    else:
+                        R.append(rows)
+                        C.append(np.tile(cols, L))
+                        X.append(coef.ravel())
+                R.append(m + np.arange(L))
+                C.append(np.full(L, t0 + k))
+                X.append(Av)
+                B.append(rhs)
+                m += L
+        if not fixed:
+            block([(T, 1.0, None)], np.minimum(t_bar + trust, self.max_dt))
+            block([(T, -1.0, None)], -np.maximum(t_bar - trust, self.min_dt))
+        A = _csc(np.concatenate(R), np.concatenate(C), np.concatenate(X), (m, self.nv))
+        q = np.zeros(self.nv)
+        if fixed:  # the control term of the edge costs
+            P, q[:] = self._control_cost(t_bar)
+        else:
+            P = sp.csc_matrix((self.nv, self.nv))
+            q[t0:] = 1.0
+        cones = [clarabel.ZeroConeT(n_eq), clarabel.NonnegativeConeT(m - n_eq)]
+        return ConicProgram(P, q, A, np.concatenate(B), cones)
+
+    def _control_cost(self, t_bar):
+        """``(P, q)`` of ``w Σ ||q̇_{k+1} - q̇_k||² / Δt_k²`` as ``z'Pz / 2 + q'z`` (upper
+        triangle of ``P``)."""
+        c = 2.0 * self.w / np.asarray(t_bar) ** 2
+        a, b = self.vc[:-1], self.vc[1:]
+        ck = np.broadcast_to(c[:, None], a.shape)
+        rows, cols, vals = [], [], []
+        for ci, cj, sgn in ((a, a, 1.0), (b, b, 1.0), (np.minimum(a, b), np.maximum(a, b), -1.0)):
+            both = (ci >= 0) & (cj >= 0)
+            rows.append(ci[both])
+            cols.append(cj[both])
+            vals.append(sgn * ck[both])
+        q = np.zeros(self.nv)
+        # a fixed end velocity gives a linear term on the free one
+        fa, fb = (a < 0) & (b >= 0), (b < 0) & (a >= 0)
+        np.add.at(q, b[fa], -(ck * self.V[:-1])[fa])
+        np.add.at(q, a[fb], -(ck * self.V[1:])[fb])
+        P = _csc(np.concatenate(rows), np.concatenate(cols), np.concatenate(vals),
+                 (self.nv, self.nv))
+        return P, q
+
+    def knots(self, z) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """``q_0 .. q_N`` and ``q̇_0 .. q̇_N`` of a solution."""
+        Q, V = self.Q.copy(), self.V.copy()
+        Q[1:self.N], V[1:self.N] = z[self.qc[1:self.N]], z[self.vc[1:self.N]]
+        return list(Q), list(V)
+
+
+def shorten_durations(
+    motion,
+    result: WalkResult,
+    *,
+    iterations: int = 6,
+    trust: float | None = None,
+    velocity_trust: float = 0.25,
+    position_trust: float = 2.0,
+    min_dt: float | None = None,
+    max_dt: float | None = None,
+    x_target=None,
+    settings: SolverSettings | None = None,
+    screen_settings: SolverSettings | None = None,
+    accumulate: bool = True,
+) -> WalkResult:
+    """Shorten the visit durations of a solved walk to the target (acceleration variant).
+
+    Sequential linear programming on the durations (see the module docstring): each
+    iteration solves one linearized program and, if it proposes a shorter schedule, the
+    exact program with those durations fixed.  The best feasible schedule is re-solved as
+    the walk's own program (edge overrides) at the final tolerances; if that fails, or
+    nothing shorter was found, ``result`` comes back unchanged (only the counters grow).
+    The defaults are those measured best on the iiwa queries (problems.md §3.7); a problem
+    far from its velocity limits converges faster with a larger ``velocity_trust``.
+
+    Parameters
+    ----------
+    motion : MotionGraph or GraphOfConvexSets
+        The motion graph (a graph built by :func:`gcswalk.motion.build_motion_graph` is
+        looked up).
+    result : WalkResult
+        A solved walk from the source to the target vertex (any durations, e.g. re-timed by
+        :func:`gcswalk.motion.retime_walk`).
+    iterations : int
+        Linearized programs to solve at most (the loop also stops when one gains less than
+        1e-4 s).
+    trust : float, optional
+        Initial trust region on every duration (default ``dt / 5``); halved after a rejected
+        proposal.
+    velocity_trust : float
+        Trust region of every knot velocity in the linearized program, as a fraction of
+        ``a_max`` times the duration trust region: the products ``q̇ Δt`` are linearized, so
+        both must stay near the point (without it most proposals failed the exact check).
+    position_trust : float
+        Trust region of every knot position, as a multiple of ``v_max`` times the duration
+        trust region; the region faces this box implies are left out of both programs.
+    min_dt, max_dt : float, optional
+        Bounds of every duration (default ``dt / 4`` and ``1.5 dt``).
+    x_target : array_like, optional
+        Target configuration (default ``result.x_target``, or the walk's last point).
+    settings : SolverSettings, optional
+        Tolerances of the final re-solve (default: the final-solve settings).
+    screen_settings : SolverSettings, optional
+        Tolerances of the linearized and exact programs (default: the candidate settings).
+    accumulate : bool
+        Report timings and counters of the input plus this post-process (default); ``False``
+        reports this post-process only (what a search post-process hook returns).
+
+    Returns
+    -------
+    WalkResult
+        The walk with the shorter durations as ``edge_overrides`` (or ``result``).
+
+    Raises
+    ------
+    GCSModelError
+        For the jerk variant (its positions are cubic in the durations) or bad options.
+    """
+    from .restriction import solve_restriction
+
+    t0 = time.perf_counter()
+    mg = motion_graph_of(motion)
+    spec = mg.spec
+    if spec.order != "acceleration":
+        raise GCSModelError("shorten_durations: only the acceleration variant is supported "
+                            f"(spec.order={spec.order!r})")
+    if iterations < 0:
+        raise GCSModelError(f"shorten_durations: iterations must be >= 0, got {iterations}")
+    dt = spec.dt
+    lo = dt / 4 if min_dt is None else float(min_dt)
+    hi = 1.5 * dt if max_dt is None else float(max_dt)
+    rho = dt / 5 if trust is None else float(trust)
+    if not (0 < lo <= hi) or not rho > 0:
+        raise GCSModelError(f"shorten_durations: need 0 < min_dt <= max_dt and trust > 0, got "
+                            f"min_dt={lo}, max_dt={hi}, trust={rho}")
+    walk = tuple(result.walk)
+    if not result.success or len(walk) < 2 or walk[-1] != mg.target:
+        return result
+    n = spec.n
+    X = [np.asarray(x, dtype=float) for x in result.trajectory]
+    xt = x_target if x_target is not None else result.x_target
+    if xt is None:
+        xt = X[-1]
+    xt = np.asarray(xt, dtype=float)
+    W = _Walk(mg, walk, X[0][:n], X[0][n:2 * n], xt[:n], lo, hi, velocity_trust,
+              position_trust)
+    t_bar = mg.step_durations(result).astype(float)
+    q_bar = [x[:n] for x in X[:-1]] + [xt[:n]]
+    v_bar = [x[n:2 * n] for x in X[:-1]] + [np.zeros(n)]
+    screen = screen_settings or CANDIDATE_SETTINGS
+    solver_s, build_s, solves = 0.0, 0.0, 0
+    accepted = [t_bar]
+
+    def solve(fixed: bool, t):
+        nonlocal solver_s, build_s, solves
+        tb = time.perf_counter()
+        prog = W.program(t, q_bar, v_bar, rho, fixed)
+        build_s += time.perf_counter() - tb
+        sol = prog.solve(screen)
+        solver_s += sol.solve_time
+        solves += 1
+        return sol.x if sol.status in Status.OK else None
+
+    for _ in range(iterations):
+        z = solve(False, t_bar)
+        t_new = None if z is None else np.clip(z[W.t0:], lo, hi)
+        if t_new is not None and t_new.sum() > t_bar.sum() - 1e-4:
+            break  # the linearized optimum gains nothing
+        z = None if t_new is None else solve(True, t_new)
+        if z is None:
+            rho /= 2
+            continue
+        t_bar, (q_bar, v_bar) = t_new, W.knots(z)
+        accepted.append(t_new)
+    best = result
+    # the shortest feasible schedule, re-solved exactly (the two before it if that fails)
+    reach = _reach_filter_of(mg)
+    for t in reversed(accepted[1:][-3:]):
+        edges = [mg.edge_with_dt(walk[i], walk[i + 1], t[i]) for i in range(len(t))]
+        # with the reachable boxes of the schedule as bounds, about half the region rows go
+        boxes = reach.schedule_boxes(walk, t, X[0], xt) if reach is not None else ()
+        if boxes is None:
+            continue  # proved infeasible at the final tolerances' scale
+        r = solve_restriction(mg.gcs, walk, X[0], xt, edges=edges,
+                              settings=settings or FINAL_SETTINGS,
+                              knot_bounds=_knot_bounds([boxes], X[0].size, n) if boxes else None)
+        solves += 1
+        solver_s += r.timings.solver_s
+        build_s += r.timings.build_s
+        if r.success:
+            best = r
+            break
+    t, s = result.timings, result.stats
+    if not accumulate:
+        t, s = Timings(synthesis_s=t.synthesis_s), SearchStats()
+    timings = Timings(
+        wall_s=t.wall_s + (time.perf_counter() - t0), build_s=t.build_s + build_s,
+        solver_s=t.solver_s + solver_s,
+        simulated_parallel_s=(t.simulated_parallel_s or 0.0) + solver_s,  # one after another
+        synthesis_s=t.synthesis_s,
+    )
+    stats = SearchStats(
+        num_solves=s.num_solves + solves, expansions=s.expansions, backtracks=s.backtracks,
+        failed_solves=s.failed_solves, postprocess_solves=s.postprocess_solves + solves,
+    )
+    msg = (result.message + "; " if result.message else "") + (
+        f"durations by sequential linear programming: {mg.duration(result):.3f} -> "
+        f"{mg.duration(best):.3f} s, {solves} solves"
+    )
+    gap = None
+    if result.lower_bound is not None and result.lower_bound_certified:
+        gap = best.cost - result.lower_bound
+    return best.replace(
+        timings=timings, stats=stats, lower_bound=result.lower_bound,
+        lower_bound_certified=result.lower_bound_certified, gap=gap,
+        x_target=result.x_target if result.x_target is not None else best.x_target,
+        message=msg,
+    )
+
+
+def make_shorten_hook(motion: MotionGraph, *, retime: bool = False, **kwargs):
+    """A search post-process hook ``hook(gcs, result) -> WalkResult`` running
+    :func:`shorten_durations` (after :func:`gcswalk.motion.retime_walk` with ``retime``).
+
+    Parameters
+    ----------
+    motion : MotionGraph
+    retime : bool
+        Re-time on the 0.125 s grid first (the authors' post-process); measured on the iiwa,
+        it gains nothing once the durations are free.
+    **kwargs
+        Passed to :func:`shorten_durations`.
+    """
+    from .motion import retime_walk
+
+    def hook(gcs, result: WalkResult) -> WalkResult | None:
+        if not result.success:
+            return None
+        if retime:
+            result = retime_walk(motion, result, accumulate=False)
+            return shorten_durations(motion, result, **kwargs)
+        return shorten_durations(motion, result, accumulate=False, **kwargs)
+
+    return hook
