@@ -2,16 +2,17 @@
 
 Synthesizes (or loads) the goal-conditioned cost-to-go toward the right bin once, then answers
 the seeded shelf-to-bin queries of problems.md section 3.7 with the section 3.6 search settings
-and the section 3.5 re-timing, and (when Drake and toppra are installed) the SPP + TOPP
-baseline.  Prints medians with the 90th percentile in parentheses next to the paper's numbers
-(wall-clock time is the headline; the simulated 16-core time is comparable with the paper
-only).  Not a timed test.
+and free visit durations (ours, ``gcswalk.durations.shorten_durations``; ``--retime grid`` for
+the authors' section 3.5 re-timing on a 0.125 s grid), and (when Drake and toppra are
+installed) the SPP + TOPP baseline.  Prints medians with the 90th percentile in parentheses
+next to the paper's numbers (wall-clock time is the headline; the simulated 16-core time is
+comparable with the paper only).  Not a timed test.
 
 Examples
 --------
     python benchmarks/bench_iiwa.py --trials 10 --cache iiwa_ctg.npz
     python benchmarks/bench_iiwa.py --cache iiwa_ctg.npz --spp-trials 99 --json out.json
-    python benchmarks/bench_iiwa.py --cache iiwa_ctg.npz --every 3 --oracle 33   # duration gap
+    python benchmarks/bench_iiwa.py --cache iiwa_ctg.npz --retime grid --every 3 --oracle 33
 """
 
 from __future__ import annotations
@@ -87,10 +88,12 @@ def run_swp(queries, ctg, options, motion, *, verbose: bool = False) -> list[dic
 
 
 def oracle_gap(queries, recs, motion, *, verbose: bool = False) -> dict[str, Any]:
-    """The shortest re-timed duration of each query by enumeration, against the search's.
+    """The shortest grid re-timed duration of each query by enumeration, against the search's.
 
     :func:`gcswalk.baselines.min_duration.min_duration_walk` over every simple region path of
-    at most 7 regions; the walk search may also revisit a region, so it can be shorter.
+    at most 7 regions, re-timed on the authors' 0.125 s grid: ground truth for the search with
+    ``--retime grid`` (which may also revisit a region, so it can be shorter).  Free durations
+    leave the grid and are shorter still.
     """
     from gcswalk.baselines.min_duration import min_duration_walk
 
@@ -259,11 +262,11 @@ def main(argv: Sequence[str] | None = None) -> int:
           "2.64 (2.83) s, 100% (simulated parallel solver time)")
     if args.oracle:
         o = report["oracle"]
-        print(f"enumeration over region paths, {o['queries']} queries: shortest duration "
-              f"median {o['shortest_median']:.3f} s against the search's "
+        why = "a region revisited" if retime == "grid" else "free durations leave the grid"
+        print(f"enumeration over region paths (grid re-timing), {o['queries']} queries: "
+              f"shortest duration median {o['shortest_median']:.3f} s against the search's "
               f"{o['search_median']:.3f} s; the search is longer on {o['longer']} "
-              f"(by {o['excess_max']:.3f} s at most), shorter on {o['shorter']} (a region "
-              f"revisited)")
+              f"(by {o['excess_max']:.3f} s at most), shorter on {o['shorter']} ({why})")
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(report, fh, indent=1)
