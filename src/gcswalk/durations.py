@@ -32,8 +32,14 @@ from ._conic import (
     _csc,
 )
 from .errors import GCSModelError
-from .motion import MotionGraph, _knot_bounds, _reach_filter_of, motion_graph_of
-from .results import SearchStats, Timings, WalkResult
+from .motion import (
+    MotionGraph,
+    _knot_bounds,
+    _post_processed,
+    _reach_filter_of,
+    motion_graph_of,
+)
+from .results import WalkResult
 from .sets import intersect
 
 __all__ = ["make_shorten_hook", "shorten_durations"]
@@ -344,32 +350,11 @@ def shorten_durations(
         if r.success:
             best = r
             break
-    t, s = result.timings, result.stats
-    if not accumulate:
-        t, s = Timings(synthesis_s=t.synthesis_s), SearchStats()
-    timings = Timings(
-        wall_s=t.wall_s + (time.perf_counter() - t0), build_s=t.build_s + build_s,
-        solver_s=t.solver_s + solver_s,
-        simulated_parallel_s=(t.simulated_parallel_s or 0.0) + solver_s,  # one after another
-        synthesis_s=t.synthesis_s,
-    )
-    stats = SearchStats(
-        num_solves=s.num_solves + solves, expansions=s.expansions, backtracks=s.backtracks,
-        failed_solves=s.failed_solves, postprocess_solves=s.postprocess_solves + solves,
-    )
-    msg = (result.message + "; " if result.message else "") + (
-        f"durations by sequential linear programming: {mg.duration(result):.3f} -> "
-        f"{mg.duration(best):.3f} s, {solves} solves"
-    )
-    gap = None
-    if result.lower_bound is not None and result.lower_bound_certified:
-        gap = best.cost - result.lower_bound
-    return best.replace(
-        timings=timings, stats=stats, lower_bound=result.lower_bound,
-        lower_bound_certified=result.lower_bound_certified, gap=gap,
-        x_target=result.x_target if result.x_target is not None else best.x_target,
-        message=msg,
-    )
+    note = (f"durations by sequential linear programming: {mg.duration(result):.3f} -> "
+            f"{mg.duration(best):.3f} s, {solves} solves")
+    # the solves run one after another: the simulated parallel time is their sum
+    return _post_processed(result, best, time.perf_counter() - t0, solver_s, build_s, solves,
+                           solver_s, accumulate, note)
 
 
 def make_shorten_hook(motion: MotionGraph, *, retime: bool = False, **kwargs):

@@ -38,7 +38,7 @@ from scipy.optimize import linprog
 from .costs import QuadraticCost, quadratic_on
 from .errors import GCSModelError, InfeasibleQueryError
 from .graph import Dynamics, Edge, GraphOfConvexSets
-from .results import WalkResult
+from .results import SearchStats, Timings, WalkResult
 from .sets import Box, CartesianProduct, HPolytope, Point, intersect
 
 __all__ = [
@@ -1078,7 +1078,6 @@ def retime_walk(
     """
     from ._conic import CANDIDATE_SETTINGS, FINAL_SETTINGS
     from .restriction import solve_restriction
-    from .results import SearchStats, Timings
 
     t0 = time.perf_counter()
     mg = motion_graph_of(motion)
@@ -1197,23 +1196,31 @@ def retime_walk(
             rounds += rr.timings.simulated_parallel_s or 0.0
             if rr.edge_overrides and mg.duration(rr) < best_key[0] - 1e-9:
                 best, best_key = rr, (mg.duration(rr), rr.cost)
+    note = (f"re-timed: {len(blocks)} blocks, p={p}, {n_solves} re-solves, {screened} "
+            f"schedules proved infeasible without a solve, duration "
+            f"{mg.duration(result):.3f} -> {best_key[0]:.3f} s"
+            + (", one visit moved to another block" if best.walk != walk else ""))
+    return _post_processed(result, best, time.perf_counter() - t0, solver_s, build_s, n_solves,
+                           rounds, accumulate, note)
+
+
+def _post_processed(result: WalkResult, best: WalkResult, wall_s: float, solver_s: float,
+                    build_s: float, solves: int, simulated_s: float, accumulate: bool,
+                    note: str) -> WalkResult:
+    """``best``, a post-process of ``result``, with the post-process's timings and solves
+    (added to ``result``'s with ``accumulate``), ``result``'s bound and target and ``note``
+    appended to its message."""
     t, s = result.timings, result.stats
     if not accumulate:
         t, s = Timings(synthesis_s=t.synthesis_s), SearchStats()
-    sim = (t.simulated_parallel_s or 0.0) + rounds
     timings = Timings(
-        wall_s=t.wall_s + (time.perf_counter() - t0), build_s=t.build_s + build_s,
-        solver_s=t.solver_s + solver_s, simulated_parallel_s=sim, synthesis_s=t.synthesis_s,
+        wall_s=t.wall_s + wall_s, build_s=t.build_s + build_s, solver_s=t.solver_s + solver_s,
+        simulated_parallel_s=(t.simulated_parallel_s or 0.0) + simulated_s,
+        synthesis_s=t.synthesis_s,
     )
     stats = SearchStats(
-        num_solves=s.num_solves + n_solves, expansions=s.expansions, backtracks=s.backtracks,
-        failed_solves=s.failed_solves, postprocess_solves=s.postprocess_solves + n_solves,
-    )
-    msg = (result.message + "; " if result.message else "") + (
-        f"re-timed: {len(blocks)} blocks, p={p}, {n_solves} re-solves, {screened} schedules "
-        f"proved infeasible without a solve, duration "
-        f"{mg.duration(result):.3f} -> {best_key[0]:.3f} s"
-        + (", one visit moved to another block" if best.walk != walk else "")
+        num_solves=s.num_solves + solves, expansions=s.expansions, backtracks=s.backtracks,
+        failed_solves=s.failed_solves, postprocess_solves=s.postprocess_solves + solves,
     )
     gap = None
     if result.lower_bound is not None and result.lower_bound_certified:
@@ -1221,7 +1228,8 @@ def retime_walk(
     return best.replace(
         timings=timings, stats=stats, lower_bound=result.lower_bound,
         lower_bound_certified=result.lower_bound_certified, gap=gap,
-        x_target=result.x_target if result.x_target is not None else best.x_target, message=msg,
+        x_target=result.x_target if result.x_target is not None else best.x_target,
+        message=(result.message + "; " if result.message else "") + note,
     )
 
 
