@@ -4,14 +4,16 @@ With the visit durations ``Δt_k`` fixed, a walk of the acceleration variant is 
 program (:func:`gcswalk.solve_restriction`); with them free it is not, because a knot's
 position is ``q_{k+1} = q_k + (q̇_k + q̇_{k+1}) Δt_k / 2``, bilinear in velocity and duration.
 :func:`shorten_durations` linearizes that product at a feasible trajectory, solves the linear
-program ``min Σ Δt_k`` inside a trust region on the durations, and keeps the proposed
-durations only if the exact program with them fixed is feasible (then it linearizes there;
-otherwise it halves the trust region).  Acceleration rows ``|q̇_{k+1} - q̇_k| <= a_max Δt_k``,
-velocity limits and region rows are linear and exact in both programs.  The walk (its regions)
-does not change, only the durations, which leave the fixed grid of :func:`retime_walk`.  The
-result is a local improvement, never longer than the input: the final trajectory is the
-walk's own convex program with the new durations as edge overrides, re-solved and checked
-like any other walk.  This is ours, not the authors' (they re-time on a 0.125 s grid only).
+program ``min Σ Δt_k`` inside trust regions on the durations, the knot velocities and the knot
+positions (the linearization error is the product of the changes of a velocity and a duration),
+and keeps the proposed durations only if the exact program with them fixed is feasible (then
+it linearizes there; otherwise it halves the trust regions).  Acceleration rows
+``|q̇_{k+1} - q̇_k| <= a_max Δt_k``, velocity limits and region rows are linear and exact in
+both programs.  The walk (its regions) does not change, only the durations, which leave the
+fixed grid of :func:`gcswalk.motion.retime_walk`.  The result is a local improvement, never
+longer than the input: the final trajectory is the walk's own convex program with the new
+durations as edge overrides, re-solved and checked like any other walk.  This is ours, not
+the authors' (they re-time on a 0.125 s grid only).
 """
 
 from __future__ import annotations
@@ -101,8 +103,9 @@ class _Walk:
         m = 0
 
         def block(terms, rhs):
-            """Rows ``Σ coef * x <= or = rhs`` (one per entry of ``rhs``), each term a pair
-            (columns, coefficients) of ``rhs``'s shape; a fixed end moves to ``rhs``."""
+            """Rows ``Σ coef * x (<= or =) rhs``, one per entry of ``rhs``; each term is
+            (columns, coefficients, constants) of ``rhs``'s shape, and an entry whose column
+            is -1 (a fixed end) moves ``coef * constant`` to ``rhs``."""
             nonlocal m
             rhs = np.array(rhs, dtype=float)
             rows = m + np.arange(rhs.size).reshape(rhs.shape)
