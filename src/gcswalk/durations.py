@@ -272,7 +272,10 @@ def shorten_durations(
     Returns
     -------
     WalkResult
-        The walk with the shorter durations as ``edge_overrides`` (or ``result``).
+        The walk with the shorter durations as ``edge_overrides`` (or ``result``).  Its
+        ``lower_bound`` is still ``result``'s: a bound on the graph's walks, every visit at
+        its edge's ``Δt``, which a trajectory with other durations is not (the same holds for
+        the grid re-timing).
 
     Raises
     ------
