@@ -363,27 +363,20 @@ def shorten_durations(
                            solver_s, accumulate, note)
 
 
-def make_shorten_hook(motion: MotionGraph, *, retime: bool = False, **kwargs):
+def make_shorten_hook(motion: MotionGraph, **kwargs):
     """A search post-process hook ``hook(gcs, result) -> WalkResult`` running
-    :func:`shorten_durations` (after :func:`gcswalk.motion.retime_walk` with ``retime``).
+    :func:`shorten_durations` on the search's walk (reporting only its own solves).
 
     Parameters
     ----------
     motion : MotionGraph
-    retime : bool
-        Re-time on the 0.125 s grid first (the authors' post-process); measured on the iiwa,
-        it gains nothing once the durations are free.
     **kwargs
         Passed to :func:`shorten_durations`.
     """
-    from .motion import retime_walk
 
     def hook(gcs, result: WalkResult) -> WalkResult | None:
         if not result.success:
             return None
-        if retime:
-            result = retime_walk(motion, result, accumulate=False)
-            return shorten_durations(motion, result, **kwargs)
         return shorten_durations(motion, result, accumulate=False, **kwargs)
 
     return hook

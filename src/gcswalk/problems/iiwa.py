@@ -514,7 +514,7 @@ def search_options(motion: MotionGraph | None = None, *, retime: bool | str = Tr
       another block);
     * ``False``: every visit keeps ``Δt``.
 
-    On the 99 queries the free durations have a median of 2.57 s against 2.75 s on the grid,
+    On the 99 queries the free durations have a median of 2.55 s against 2.75 s on the grid,
     at about the grid's query time (docs/table1.md).  ``overrides`` replace single fields
     (e.g. ``lookahead=2``).
 
