@@ -15,7 +15,8 @@ Everything in this module is an ordinary user of the graph model:
 * :func:`check_motion_limits` re-checks a solved walk (limits on a dense grid, knots, control
   points), :func:`sample_trajectory` evaluates it;
 * :func:`retime_walk` is the 0.25 s -> 0.125 s re-timing post-process of problems.md §3.5
-  (also as a search hook, :func:`make_retime_hook`).
+  (also as a search hook, :func:`make_retime_hook`); :mod:`gcswalk.durations` frees the
+  durations instead.
 """
 
 from __future__ import annotations

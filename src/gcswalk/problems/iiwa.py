@@ -3,7 +3,8 @@
 Sixteen IRIS regions in the 7-D joint space (shelves, bins and connectors, the packaged file
 ``gcswalk/data/iiwa_shelves_bins_regions.yaml``), 19 overlapping pairs, 54 edges.  Each edge
 traversal is one visit of its tail region: a constant acceleration held for ``Δt = 0.25 s``
-(:mod:`gcswalk.motion`), then the walk is re-timed with 0.125 s steps (§3.5).  The cost-to-go is
+(:mod:`gcswalk.motion`); the found walk's durations are then shortened, freely by default
+(:mod:`gcswalk.durations`, ours) or on the authors' 0.125 s grid (§3.5).  The cost-to-go is
 goal-conditioned toward the right bin ``RB``, PSD quadratic over ``[1; q; q̇; q_t]``, without
 S-procedure products, with the surrogate ``l + δ(||q_u - q_t||² + ||q_v - q_t||²)``,
 ``δ = 0.01`` -- so its lower bound is **not certified**.
